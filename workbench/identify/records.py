@@ -638,6 +638,9 @@ class MeasuredRecord:
         Time (s), stroke (m), stroke velocity driving the model (m/s), force (N).
     v_column
         The velocity column as given (m/s), or None.
+    u
+        The input as it varies, one value per sample in SI (A, V or Pa), or None when
+        the record holds the constant input ``current`` throughout.
     """
 
     file: str
@@ -649,6 +652,7 @@ class MeasuredRecord:
     v: np.ndarray = field(repr=False)
     force: np.ndarray = field(repr=False)
     v_column: np.ndarray | None = field(default=None, repr=False)
+    u: np.ndarray | None = field(default=None, repr=False)
 
 
 def _parse_table(path: Path, ncols: int) -> tuple[np.ndarray, np.ndarray]:

@@ -256,7 +256,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     path = Path(args.design) if args.design else _default_design()
     design = load_design(path)
     out = Path(args.out) if args.out else Path("results") / design.name
-    result = run_design(design, out)
+    data_root = Path(args.data_root) if args.data_root else None
+    if data_root is not None and not args.refit:
+        raise InputError("--data-root is for --refit (the measured data of a fresh fit)")
+    result = run_design(design, out, refit=args.refit, data_root=data_root)
     if args.json:
         _print_json(result)
     else:
@@ -342,6 +345,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("design", nargs="?", help=f"design study (default: {DEFAULT_DESIGN})")
     p.add_argument("--out", help="output folder (default: results/<design>/)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument(
+        "--refit",
+        action="store_true",
+        help="identify the design's actuators afresh from the measured data (their studies in "
+        "identification/) and use those fits for this run only (written to <out>/refit/)",
+    )
+    p.add_argument(
+        "--data-root", help="with --refit: folder of the measured data (default: the studies')"
+    )
     p.set_defaults(func=cmd_run)
 
     from workbench.export import add_export_command

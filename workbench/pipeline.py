@@ -22,12 +22,15 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from workbench.errors import InputError, SolverError
 from workbench.report import versions, write_evaluation, write_front, write_json
 from workbench.studies import Design, load_design
 
-__all__ = ["run_design", "trace_fronts", "stored_or_traced_fronts"]
+__all__ = ["refit_elements", "run_design", "trace_fronts", "stored_or_traced_fronts"]
 
 log = logging.getLogger("workbench")
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _worker_logging(prefix: str) -> None:
@@ -40,7 +43,12 @@ def _worker_logging(prefix: str) -> None:
 
 
 def _trace_one(
-    design_path: str, system: str, out: str, quiet: bool, worker: bool = True
+    design_path: str,
+    system: str,
+    out: str,
+    quiet: bool,
+    worker: bool = True,
+    element_dir: str | None = None,
 ) -> dict[str, Any]:
     """Trace one front from the design file and write it; return its JSON.
 
@@ -50,7 +58,7 @@ def _trace_one(
         _worker_logging(f" [{system}]")
     elif worker:
         logging.getLogger("workbench").setLevel(logging.WARNING)
-    design = load_design(design_path)
+    design = load_design(design_path, element_dir)
     problem = design.pareto_problem(system, progress=logging.getLogger("workbench").info)
     passive = design.simulate("passive").summary(design.suspension.travel_kind)
     front = problem.trace(system, passive={k: passive[k] for k in ("tfe", "travel", "travel_rms")})
@@ -82,13 +90,15 @@ def trace_fronts(
     workers = workers or min(len(systems), os.cpu_count() or 1)
     quiet = log.getEffectiveLevel() > logging.INFO
     results: dict[str, dict[str, Any]] = {}
+    edir = str(design.element_dir) if design.element_dir is not None else None
     if workers == 1:
         for system in systems:
-            results[system] = _trace_one(str(design.path), system, str(out), quiet, False)
+            results[system] = _trace_one(str(design.path), system, str(out), quiet, False, edir)
         return results
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         futures = {
-            pool.submit(_trace_one, str(design.path), s, str(out), quiet): s for s in systems
+            pool.submit(_trace_one, str(design.path), s, str(out), quiet, True, edir): s
+            for s in systems
         }
         for fut in as_completed(futures):
             system = futures[fut]
@@ -125,7 +135,106 @@ def stored_or_traced_fronts(
     return {s: fronts[s] for s in systems}
 
 
-def run_design(design: Design, out: Path) -> dict[str, Any]:
+def _element_files(design: Design) -> list[Path]:
+    """The fitted-element files the design's systems read (``element``, ``nlp_element``)."""
+    files: list[Path] = []
+    for name in design.systems:
+        section = design.raw.get(name, {})
+        for key in ("element", "nlp_element"):
+            if isinstance(section.get(key), str):
+                path = (design.path.parent / section[key]).resolve()
+                if path not in files:
+                    files.append(path)
+    return files
+
+
+def refit_elements(
+    design: Design,
+    out: Path,
+    studies_dir: Path = REPO / "identification",
+    data_root: Path | None = None,
+) -> Path:
+    """Identify the design's fitted elements afresh from the measured data.
+
+    Each fitted-element file the design reads names the identification study it came
+    from (``source_study``); that study is run again (on the measured records or force
+    map it names), its results are written to ``out/refit/<study>/`` and its fit to
+    ``out/refit/actuators/<study>.json``, the folder :func:`load_design` then reads
+    instead of ``data/actuators/``. Nothing tracked is changed.
+
+    Parameters
+    ----------
+    design
+        The study.
+    out
+        The run's output folder.
+    studies_dir
+        Where the identification studies are (default: the project's ``identification/``).
+    data_root
+        Folder of the measured data, overriding each study's ``data_root``.
+
+    Returns
+    -------
+    Path
+        The folder of the refitted element files.
+
+    Raises
+    ------
+    InputError
+        When an element file names no study, the study is missing, or its measured data
+        are not there (the message says so).
+    SolverError
+        When a fit does not converge (its partial results are written first).
+    """
+    import json
+
+    from workbench.identify import identify_study, install_fit
+
+    folder = out / "refit" / "actuators"
+    folder.mkdir(parents=True, exist_ok=True)
+    files = _element_files(design)
+    if not files:
+        raise InputError("--refit: the design has no fitted element to refit", str(design.path))
+    for k, path in enumerate(files, start=1):
+        try:
+            study_name = json.loads(path.read_text()).get("source_study")
+        except (OSError, ValueError) as err:
+            raise InputError(f"--refit: cannot read the element file: {err}", str(path)) from None
+        if not study_name:
+            raise InputError("--refit: the element file names no source_study", str(path))
+        study = studies_dir / study_name
+        if not study.is_file():
+            raise InputError(
+                f"--refit: the identification study {study_name!r} of {path.name} is not in "
+                f"{studies_dir}",
+                str(design.path),
+            )
+        log.info("      refit %d/%d: %s (study %s)", k, len(files), path.name, study)
+        try:
+            result = identify_study(
+                study, data_root=data_root, out=out / "refit" / study.stem, progress=log.info
+            )
+        except InputError as err:
+            raise InputError(
+                f"--refit needs the measured data of {study.name}: {err}", str(study)
+            ) from None
+        if not getattr(result, "converged", True):
+            raise SolverError(
+                f"--refit: the fit of {study.name} did not converge (status "
+                f"{getattr(result, 'status', '?')}); its results are in {out / 'refit'}"
+            )
+        target = install_fit(result, folder)
+        if target.name != path.name:  # the design reads the file by its own name
+            target.replace(folder / path.name)
+    return folder
+
+
+def run_design(
+    design: Design,
+    out: Path,
+    refit: bool = False,
+    data_root: Path | None = None,
+) -> dict[str, Any]:
     """The whole chain the workbench does for a design, with a report.
 
     Parameters
@@ -134,6 +243,11 @@ def run_design(design: Design, out: Path) -> dict[str, Any]:
         The study.
     out
         Output folder.
+    refit
+        Identify the fitted elements afresh from the measured data first
+        (:func:`refit_elements`) and use those fits for this run only.
+    data_root
+        With ``refit``: folder of the measured data, overriding the studies' own.
 
     Returns
     -------
@@ -145,9 +259,16 @@ def run_design(design: Design, out: Path) -> dict[str, Any]:
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     controlled = [s for s in ("semi-active", "active") if s in design.systems]
-    steps = 2 + bool(controlled)
+    steps = 2 + bool(controlled) + bool(refit)
+    if refit:
+        log.info("[1/%d] %s: fresh identification of the fitted elements", steps, design.name)
+        design = load_design(design.path, refit_elements(design, out, data_root=data_root))
+        steps_done = 1
+    else:
+        steps_done = 0
     log.info(
-        "[1/%d] %s: passive seat, %.0f s at %.0f Hz",
+        "[%d/%d] %s: passive seat, %.0f s at %.0f Hz",
+        steps_done + 1,
         steps,
         design.name,
         design.excitation.duration or design.base_motion().t[-1],
@@ -159,10 +280,17 @@ def run_design(design: Design, out: Path) -> dict[str, Any]:
     log.info("      TFE %.3f, travel %.2f mm", passive["tfe"], passive["travel"] * 1e3)
     fronts: dict[str, dict[str, Any]] = {}
     if controlled:
-        log.info("[2/%d] Pareto fronts of %s (in parallel)", steps, ", ".join(controlled))
+        log.info(
+            "[%d/%d] Pareto fronts of %s (in parallel)",
+            steps_done + 2,
+            steps,
+            ", ".join(controlled),
+        )
         fronts = trace_fronts(design, controlled, out)
     log.info("[%d/%d] comparison and report", steps, steps)
     result = write_run_report(design, passive, fronts, out)
     result["seconds"] = time.perf_counter() - t0
+    if design.element_dir is not None:
+        result["refit"] = str(design.element_dir)
     write_json(out / "run.json", result | {"study": design.describe(), "versions": versions()})
     return result

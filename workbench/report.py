@@ -242,6 +242,16 @@ def _report_markdown(design: Design, comp: Any, paths: dict[str, Path]) -> str:
             "on white noise through the shaping filter (SCIENCE.md §6).\n"
         )
     verdict = _verdict(comp)
+    elements = "\n".join(
+        f"| {name} | {spec.element.__class__.__name__} | `{spec.source or 'built in'}` |"
+        for name, spec in design.systems.items()
+    )
+    refit = (
+        "\nThe fitted elements were identified afresh from the measured data for this run "
+        f"(`workbench run --refit`): `{design.element_dir}`.\n"
+        if design.element_dir is not None
+        else ""
+    )
     return f"""# {design.name}
 
 {design.description}
@@ -286,7 +296,11 @@ Spectrum `{e.spectrum_source}`, drift-removal high-pass {e.highpass_hz:g} Hz of 
 |---|---|
 {body_rows}
 | travel limit | {design.suspension.travel_limit:g} |
-"""
+
+| system | control element | fitted parameters from |
+|---|---|---|
+{elements}
+{refit}"""
 
 
 def _verdict(comp: Any) -> str:

@@ -219,6 +219,9 @@ class Design:
         The validated sections.
     weighting
         The ISO 2631-1 weighting of the axis (Wd for x and y, Wk for z).
+    element_dir
+        The folder of refitted element files read instead of the design's own, or None
+        (see :func:`load_design`).
     """
 
     path: Path
@@ -231,6 +234,7 @@ class Design:
     weighting: str
     systems: dict[str, SystemSpec] = field(default_factory=dict)
     raw: dict[str, Any] = field(repr=False, default_factory=dict)
+    element_dir: Path | None = None
     _motion: exc.BaseMotion | None = field(default=None, repr=False)
 
     # -- the model ------------------------------------------------------------------------
@@ -602,7 +606,20 @@ def _pareto(sec: _Section) -> dict[str, Any]:
     return out
 
 
-def _system(name: str, sec: _Section, base: Path, pareto: dict[str, Any]) -> SystemSpec:
+def _element_path(base: Path, rel: str, element_dir: Path | None) -> Path:
+    """Where a system's fitted-element file is read: ``element_dir`` first, if given."""
+    if element_dir is not None and (element_dir / Path(rel).name).is_file():
+        return element_dir / Path(rel).name
+    return base / rel
+
+
+def _system(
+    name: str,
+    sec: _Section,
+    base: Path,
+    pareto: dict[str, Any],
+    element_dir: Path | None = None,
+) -> SystemSpec:
     from workbench.actuators.ideal import IdealActuator
     from workbench.actuators.registry import load_element
 
@@ -633,7 +650,7 @@ def _system(name: str, sec: _Section, base: Path, pareto: dict[str, Any]) -> Sys
         bandwidth = f_c
     else:
         rel = sec.get("element", str, what="a fitted-actuator JSON file (data/actuators/...)")
-        source = str(base / rel)
+        source = str(_element_path(base, rel, element_dir))
         options: dict[str, Any] = {}
         if name == "semi-active":
             cmax = sec.number("current_max", None, "A", 0.0, exclusive=True)
@@ -658,9 +675,9 @@ def _system(name: str, sec: _Section, base: Path, pareto: dict[str, Any]) -> Sys
             nlp_rel = None
         sec.finish()
         try:
-            element = load_element(base / rel, options)
+            element = load_element(_element_path(base, rel, element_dir), options)
             if nlp_rel is not None:
-                nlp_element = load_element(base / nlp_rel, dict(options))
+                nlp_element = load_element(_element_path(base, nlp_rel, element_dir), dict(options))
         except InputError as err:
             raise InputError(f"[{name}] element: {err}", str(sec.source)) from None
         if bandwidth is None:  # the muscle pair: its pressure lag
@@ -698,13 +715,19 @@ def _system(name: str, sec: _Section, base: Path, pareto: dict[str, Any]) -> Sys
     )
 
 
-def load_design(path: str | Path) -> Design:
+def load_design(path: str | Path, element_dir: str | Path | None = None) -> Design:
     """Read and validate a design study.
 
     Parameters
     ----------
     path
         The TOML file.
+    element_dir
+        A folder of fitted-element files (``<study>.json``, as ``workbench identify
+        --install`` writes them) read instead of the design's own ``element`` and
+        ``nlp_element`` files of the same name, where it has them: ``workbench run
+        --refit`` uses it for a fresh identification. The files used enter the study's
+        digest.
 
     Raises
     ------
@@ -730,12 +753,22 @@ def load_design(path: str | Path) -> Design:
     suspension = _suspension(_Section(top.get("suspension", dict), "suspension", path))
     excitation = _excitation(_Section(top.get("excitation", dict), "excitation", path), path.parent)
     pareto = _pareto(_Section(top.get("pareto", dict, {}), "pareto", path))
+    edir = Path(element_dir) if element_dir is not None else None
+    if edir is not None and not edir.is_dir():
+        raise InputError(f"element folder {edir} does not exist", str(path))
     systems = {
-        name: _system(name, _Section(top.get(name, dict), name, path), path.parent, pareto)
+        name: _system(name, _Section(top.get(name, dict), name, path), path.parent, pareto, edir)
         for name in CONTROLLED
         if top.has(name)
     }
     top.finish()
+    if edir is not None:  # the refitted files are part of the resolved study
+        raw = raw | {
+            "element_dir": {
+                f.name: hashlib.sha256(f.read_bytes()).hexdigest()
+                for f in sorted(edir.glob("*.json"))
+            }
+        }
     weighting = axis_weighting(axis)
     # The sample rate must resolve the weighting and the body modes.
     try:
@@ -760,4 +793,5 @@ def load_design(path: str | Path) -> Design:
         weighting=weighting,
         systems=systems,
         raw=raw,
+        element_dir=edir,
     )

@@ -1,0 +1,119 @@
+"""`workbench run --refit`: a fresh identification used for one run only (issue 5, item 5)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workbench.errors import InputError
+from workbench.pipeline import refit_elements
+from workbench.studies import load_design
+
+ACTIVE_ONLY = """
+name = "refit_active"
+axis = "x"
+
+[body]
+preset = "seated_x_3dof"
+occupant_mass = 90.0
+
+[suspension]
+cs = 15000.0
+ds = 1000.0
+travel_limit = 0.025
+
+[excitation]
+spectrum = "{repo}/data/spectra/AT1x.csv"
+rms = 0.2582
+duration = 20.0
+fs = 500.0
+seed = 1
+transient = 5.0
+
+[active]
+element = "{repo}/data/actuators/dmsp20_muscle.json"
+bias_pressure = 300e3
+max_pressure = 600e3
+tau = 0.03
+"""
+
+
+@pytest.fixture()
+def active_design(tmp_path: Path, repo: Path) -> Path:
+    path = tmp_path / "refit_active.toml"
+    path.write_text(ACTIVE_ONLY.format(repo=repo))
+    return path
+
+
+def test_refit_reproduces_the_installed_fit(
+    active_design: Path, tmp_path: Path, repo: Path, shared_data: Path
+) -> None:
+    """Refitting the muscle from the DMSP-20 map gives back the shipped fit (same study,
+    same seed), written under the run's folder and read instead of data/actuators."""
+    design = load_design(active_design)
+    shipped = repo / "data" / "actuators" / "dmsp20_muscle.json"
+    before = shipped.read_bytes()
+    folder = refit_elements(design, tmp_path / "out")
+    assert folder == tmp_path / "out" / "refit" / "actuators"
+    fresh = json.loads((folder / "dmsp20_muscle.json").read_text())
+    ref = json.loads(before)
+    assert fresh["parameters"].keys() == ref["parameters"].keys()
+    for name, value in ref["parameters"].items():
+        assert fresh["parameters"][name] == pytest.approx(value, rel=1e-4, abs=1e-9), name
+    assert shipped.read_bytes() == before  # no tracked file changed
+    refitted = load_design(active_design, folder)
+    assert Path(refitted.systems["active"].source).parent == folder
+    assert refitted.element_dir == folder
+    assert refitted.digest() != design.digest()
+    # the same element (same law, same numbers) gives the same passive-relative behaviour
+    a = design.systems["active"].element.parameter_vector()
+    b = refitted.systems["active"].element.parameter_vector()
+    np.testing.assert_allclose(b, a, rtol=1e-4)
+
+
+def test_refit_without_the_measured_data_is_refused(active_design: Path, tmp_path: Path) -> None:
+    empty = tmp_path / "nodata"
+    empty.mkdir()
+    with pytest.raises(InputError, match="--refit needs the measured data"):
+        refit_elements(load_design(active_design), tmp_path / "out", data_root=empty)
+
+
+def test_refit_of_an_element_without_a_source_study(
+    active_design: Path, tmp_path: Path, repo: Path
+) -> None:
+    element = tmp_path / "anonymous.json"
+    data = json.loads((repo / "data" / "actuators" / "dmsp20_muscle.json").read_text())
+    data.pop("source_study")
+    element.write_text(json.dumps(data))
+    text = active_design.read_text().replace(
+        f"{repo}/data/actuators/dmsp20_muscle.json", str(element)
+    )
+    active_design.write_text(text)
+    with pytest.raises(InputError, match="names no source_study"):
+        refit_elements(load_design(active_design), tmp_path / "out")
+
+
+def test_load_design_refuses_a_missing_element_folder(active_design: Path, tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="element folder"):
+        load_design(active_design, tmp_path / "missing")
+
+
+def test_cli_data_root_needs_refit(active_design: Path, tmp_path: Path) -> None:
+    from workbench.cli import main
+
+    code = main(["run", str(active_design), "--data-root", str(tmp_path), "--out", str(tmp_path)])
+    assert code == 2
+
+
+def test_load_design_without_the_file_in_the_folder_keeps_the_design_file(
+    active_design: Path, tmp_path: Path, repo: Path
+) -> None:
+    folder = tmp_path / "other"
+    folder.mkdir()
+    shutil.copy(repo / "data" / "actuators" / "utfsm_mr_tanh.json", folder)
+    design = load_design(active_design, folder)
+    assert design.systems["active"].source == f"{repo}/data/actuators/dmsp20_muscle.json"

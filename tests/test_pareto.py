@@ -3,10 +3,10 @@
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from workbench.studies import load_design
+from workbench.verify import grid_check
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -52,16 +52,36 @@ def test_front_is_solved_falls_with_travel_and_meets_every_epsilon(ideal_front):
 
 def test_no_grid_point_beats_the_front_by_more_than_one_percent(ideal_front):
     problem, front = ideal_front
-    grid = [
-        problem.evaluate(k1, k2)
-        for k1 in np.linspace(-4e4, 2e4, 7)
-        for k2 in np.linspace(-1.5e4, 2e3, 7)
-    ]
-    ok = [g for g in grid if g.status == "ok"]
-    assert len(ok) > 20
-    for p in front.points:
-        better = [g for g in ok if g.travel <= p.travel and g.tfe < p.tfe * 0.99]
-        assert not better, (p, better[:3])
+    check = grid_check(problem, front, n=7)
+    assert check.ok_count > 20 and len(check.grid) == 49
+    assert check.bounds == {"k1": [-4e4, 2e4], "k2": [-1.5e4, 2e3]}
+    assert check.passed, [c for c in check.points if c.beaten]
+    # the check itself: recomputed from the grid by hand for each point
+    ok = [g for g in check.grid if g["status"] == "ok"]
+    for p, c in zip(front.points, check.points, strict=True):
+        best = min((g["tfe"] for g in ok if g["travel"] <= p.travel), default=None)
+        assert c.best_grid_tfe == best
+    # a point whose TFE the grid's best beats by 2 % is caught, by 0.5 % it is not
+    last = front.points[-1]
+    best = check.points[-1].best_grid_tfe
+    for factor, beaten in ((1.02, True), (1.005, False)):
+        moved = replace(front, points=[replace(last, tfe=best * factor)])
+        again = grid_check(_Cached(problem, check), moved, n=7)
+        assert again.points[0].beaten is beaten and again.passed is not beaten
+        assert again.points[0].advantage == pytest.approx(1 - 1 / factor)
+
+
+class _Cached:
+    """The same problem, answering grid evaluations from an earlier check (no re-runs)."""
+
+    def __init__(self, problem, check):
+        self.settings = problem.settings
+        self._by_gains = {(g["k1"], g["k2"]): g for g in check.grid}
+
+    def evaluate(self, k1, k2):
+        from types import SimpleNamespace
+
+        return SimpleNamespace(**self._by_gains[(k1, k2)])
 
 
 def test_single_and_multiple_shooting_agree(short_design):

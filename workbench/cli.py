@@ -206,8 +206,26 @@ def cmd_pareto(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("results") / design.name
     path = write_front(design, front, out)
     log.info("wrote %s (%.0f s, %d model evaluations)", path, front.seconds, front.evaluations)
+    check = None
+    if args.check_grid:
+        from workbench.report import write_grid_check
+        from workbench.verify import grid_check
+
+        check = grid_check(problem, front, args.check_grid, progress=log.info)
+        cpath = write_grid_check(design, front, check, out)
+        log.info(
+            "grid check (%d x %d, %d ok pairs): %s; wrote %s",
+            check.n,
+            check.n,
+            check.ok_count,
+            "no point beaten by more than 1 %" if check.passed else "POINTS BEATEN",
+            cpath,
+        )
     if args.json:
-        _print_json(front.to_json())
+        js = front.to_json()
+        if check is not None:
+            js["grid_check"] = {k: v for k, v in check.to_json().items() if k != "grid"}
+        _print_json(js)
     else:
         print(f"{design.name}: {args.system} front ({design.suspension.travel_kind} travel)")
         for p in front.points:
@@ -218,8 +236,17 @@ def cmd_pareto(args: argparse.Namespace) -> int:
                 )
             else:
                 print(f"  {p.point:>2}  {p.status}")
+        if check is not None:
+            for c in check.points:
+                best = "–" if c.best_grid_tfe is None else f"{c.best_grid_tfe:.4f}"
+                adv = "" if c.advantage is None else f" ({c.advantage * 100:+.2f} %)"
+                flag = "  BEATEN" if c.beaten else ""
+                print(f"  grid check {c.point:>2}: best grid TFE, no more travel {best}{adv}{flag}")
         print(f"results: {path}")
     failed = [p for p in front.points if p.status != "optimal"]
+    if check is not None and not check.passed:
+        log.error("the grid check found front points beaten by more than 1 %% in TFE")
+        return 1
     return 1 if len(failed) == len(front.points) else 0
 
 
@@ -326,6 +353,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--points", type=int, help="override the number of points")
     p.add_argument("--starts", type=int, help="override the random starts per anchor")
+    p.add_argument(
+        "--check-grid",
+        type=int,
+        metavar="N",
+        help="afterwards, check the front against an N x N grid of gains over the bounds "
+        "on the exact model (N^2 evaluations; fails if a point is beaten by > 1 %% in TFE)",
+    )
     from workbench.robust import add_robust_arguments
 
     add_robust_arguments(p)

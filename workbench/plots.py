@@ -228,3 +228,53 @@ def step_figure(steps: dict, title: str) -> Figure:
     ax_e.legend()
     fig.tight_layout()
     return fig
+
+
+def grid_check_figure(check, front, title: str) -> Figure:
+    """A front over the grid of gains it was checked against (TFE against travel).
+
+    Parameters
+    ----------
+    check
+        :class:`workbench.verify.GridCheck`.
+    front
+        The :class:`workbench.pareto.Front` checked.
+    title
+        Figure title.
+    """
+    fig, ax = plt.subplots(figsize=(7, 4.8))
+    ok = [g for g in check.grid if g["status"] == "ok"]
+    other = [g for g in check.grid if g["status"] == "margin"]
+    ax.plot(
+        [g["travel"] * 1e3 for g in ok],
+        [g["tfe"] for g in ok],
+        ".",
+        color="0.6",
+        ms=4,
+        label=f"grid {check.n}×{check.n}: stable with margin ({len(ok)})",
+    )
+    if other:
+        ax.plot(
+            [g["travel"] * 1e3 for g in other],
+            [g["tfe"] for g in other],
+            "x",
+            color="0.8",
+            ms=3,
+            label=f"grid: stable, margin not met ({len(other)})",
+        )
+    pts = [p for p in front.points if p.status == "optimal"]
+    ax.plot([p.travel * 1e3 for p in pts], [p.tfe for p in pts], "o-", color="C0", label="front")
+    for c in check.points:
+        if c.beaten:
+            ax.plot(c.travel * 1e3, c.tfe, "o", mfc="none", mec="C3", ms=10)
+    verdict = "no point beaten" if check.passed else "points beaten (red rings)"
+    if pts:  # the region of the front; the grid's worst pairs lie far outside it
+        ax.set_xlim(0, 1.25 * max(p.travel for p in pts) * 1e3)
+        ax.set_ylim(0, 1.3 * max(p.tfe for p in pts))
+    ax.set_xlabel("maximum suspension travel, mm")
+    ax.set_ylabel("TFE (ISO 2631-1 weighted), –")
+    ax.set_title(f"{title}: {front.system} front against the grid, {verdict}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig

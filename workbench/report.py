@@ -145,6 +145,20 @@ def write_front(design: Design, front: Any, out: Path) -> Path:
     return path
 
 
+def write_grid_check(design: Design, front: Any, check: Any, out: Path) -> Path:
+    """Write a front's grid check: ``grid_check_<system>.json``, ``.csv`` and figure.
+
+    Returns the JSON path.
+    """
+    out = _prepare(out)
+    tag = front.system
+    path = out / f"grid_check_{tag}.json"
+    write_json(path, check.to_json() | {"study": design.describe(), "versions": versions()})
+    check.to_frame().to_csv(out / f"grid_check_{tag}.csv", index=False)
+    _save(plots.grid_check_figure(check, front, design.name), out / f"grid_check_{tag}.png")
+    return path
+
+
 def input_comparison(design: Design) -> exc.PsdComparison:
     """Target against generated input PSD of a design in 1/3-octave bands (Fig. 7)."""
     e = design.excitation

@@ -1,0 +1,198 @@
+"""Checking a traced front against a grid of gains on the exact model (issue 4).
+
+A front traced by the ε-constraint NLP (paper §5.2) is a claim: at each travel, no gain
+pair within the bounds gives a lower TFE. The check evaluates an n × n grid of gains
+spread evenly over the bounds (k1, k2 in N/m and N s/m) with the same exact model the
+front's points were re-evaluated on (every sample, the exact control-element rules), and
+for each front point looks for a grid pair with status ``"ok"`` (stable with the margin)
+whose travel is at most the point's and whose TFE is lower by more than the tolerance
+(1 % by default). A point so beaten is a failure of the NLP (a local optimum, a start
+that missed a branch); none beaten is what the issue's done-check asks.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from workbench.errors import InputError
+
+__all__ = ["GridCheck", "PointCheck", "grid_check"]
+
+
+@dataclass(frozen=True)
+class PointCheck:
+    """One front point against the grid.
+
+    Attributes
+    ----------
+    point
+        The point's number (from 1).
+    tfe, travel
+        The point's TFE (-) and travel (m).
+    best_grid_tfe
+        The least TFE of an ``"ok"`` grid pair with travel ≤ the point's, or None.
+    best_grid_k1, best_grid_k2
+        That pair's gains (N/m, N s/m), or None.
+    advantage
+        ``1 − best_grid_tfe / tfe``: how much lower the grid's best is (positive: the
+        grid is better), or None.
+    beaten
+        The grid's best is lower by more than the tolerance.
+    """
+
+    point: int
+    tfe: float
+    travel: float
+    best_grid_tfe: float | None
+    best_grid_k1: float | None
+    best_grid_k2: float | None
+    advantage: float | None
+    beaten: bool
+
+
+@dataclass(frozen=True)
+class GridCheck:
+    """A front checked against an n × n grid of gains.
+
+    Attributes
+    ----------
+    system
+        The system of the front.
+    n
+        Grid points per gain.
+    tolerance
+        Relative TFE margin a grid pair must beat a point by to count (-).
+    bounds
+        ``{"k1": [lo, hi], "k2": [lo, hi]}`` in N/m and N s/m.
+    grid
+        Every grid evaluation: k1, k2, status, tfe, travel (m), travel_rms (m).
+    points
+        Each optimal front point's check.
+    seconds
+        Wall time of the grid's evaluations, s.
+    """
+
+    system: str
+    n: int
+    tolerance: float
+    bounds: dict[str, list[float]]
+    grid: tuple[dict[str, Any], ...]
+    points: tuple[PointCheck, ...]
+    seconds: float
+
+    @property
+    def passed(self) -> bool:
+        """No front point is beaten by an ``"ok"`` grid pair beyond the tolerance."""
+        return not any(p.beaten for p in self.points)
+
+    @property
+    def ok_count(self) -> int:
+        """Number of grid pairs with status ``"ok"``."""
+        return sum(g["status"] == "ok" for g in self.grid)
+
+    def to_json(self) -> dict[str, Any]:
+        """The check as plain data (lengths in m)."""
+        return {
+            "system": self.system,
+            "n": self.n,
+            "tolerance": self.tolerance,
+            "bounds": self.bounds,
+            "passed": self.passed,
+            "grid_ok": self.ok_count,
+            "grid_size": len(self.grid),
+            "seconds": self.seconds,
+            "points": [p.__dict__ for p in self.points],
+            "grid": list(self.grid),
+        }
+
+    def to_frame(self) -> pd.DataFrame:
+        """The grid's evaluations, one row each."""
+        return pd.DataFrame(list(self.grid))
+
+
+def grid_check(
+    problem: Any,
+    front: Any,
+    n: int = 15,
+    tolerance: float = 0.01,
+    progress: Callable[[str], None] | None = None,
+) -> GridCheck:
+    """Evaluate an n × n grid over the front's bounds and check every point against it.
+
+    Parameters
+    ----------
+    problem
+        The :class:`workbench.pareto.ParetoProblem` the front was traced with (its
+        ``evaluate(k1, k2)`` is the exact model).
+    front
+        The traced :class:`workbench.pareto.Front`.
+    n
+        Grid points per gain, at least 2 (n² exact evaluations).
+    tolerance
+        Relative TFE a grid pair must be lower by to beat a point, default 0.01 (1 %).
+    progress
+        Called with one-line progress messages.
+
+    Returns
+    -------
+    GridCheck
+    """
+    if n < 2:
+        raise InputError(f"--check-grid {n}: expected at least 2 points per gain")
+    if not 0 <= tolerance < 1:
+        raise InputError(f"grid-check tolerance {tolerance}: expected 0 <= tolerance < 1")
+    say = progress or (lambda _line: None)
+    s = problem.settings
+    k1s = np.linspace(*s.k1_bounds, n)
+    k2s = np.linspace(*s.k2_bounds, n)
+    t0 = time.perf_counter()
+    grid: list[dict[str, Any]] = []
+    for i, k1 in enumerate(k1s):
+        for k2 in k2s:
+            g = problem.evaluate(float(k1), float(k2))
+            grid.append(
+                {
+                    "k1": float(k1),
+                    "k2": float(k2),
+                    "status": g.status,
+                    "tfe": float(g.tfe),
+                    "travel": float(g.travel),
+                    "travel_rms": float(g.travel_rms),
+                }
+            )
+        say(f"grid check {front.system}: {(i + 1) * n}/{n * n} gain pairs evaluated")
+    ok = [g for g in grid if g["status"] == "ok"]
+    checks = []
+    for p in front.points:
+        if p.status != "optimal":
+            continue
+        feasible = [g for g in ok if g["travel"] <= p.travel]
+        best = min(feasible, key=lambda g: g["tfe"]) if feasible else None
+        adv = None if best is None else 1.0 - best["tfe"] / p.tfe
+        checks.append(
+            PointCheck(
+                point=p.point,
+                tfe=p.tfe,
+                travel=p.travel,
+                best_grid_tfe=None if best is None else best["tfe"],
+                best_grid_k1=None if best is None else best["k1"],
+                best_grid_k2=None if best is None else best["k2"],
+                advantage=adv,
+                beaten=adv is not None and adv > tolerance,
+            )
+        )
+    return GridCheck(
+        system=front.system,
+        n=n,
+        tolerance=tolerance,
+        bounds={"k1": [float(v) for v in s.k1_bounds], "k2": [float(v) for v in s.k2_bounds]},
+        grid=tuple(grid),
+        points=tuple(checks),
+        seconds=time.perf_counter() - t0,
+    )

@@ -220,7 +220,17 @@ def test_an_interrupted_sweep_reruns_only_the_unfinished_jobs(tmp_path):
     assert len(sweep.jobs()) == 8
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "workbench.sweep", str(path), "--out", str(out), "--workers", "2"],
+        [
+            sys.executable,
+            "-m",
+            "workbench.cli",
+            "sweep",
+            str(path),
+            "--out",
+            str(out),
+            "--workers",
+            "2",
+        ],
         stderr=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,

@@ -12,7 +12,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,12 +20,13 @@ import numpy as np
 
 from workbench import excitation as exc
 from workbench.actuators.base import ControlElement
-from workbench.body import PRESETS, BodyModel, Link
+from workbench.body import PRESETS, BodyModel, Link, load_body_file
 from workbench.closed_loop import ClosedLoop, EndStops, Simulation
 from workbench.controller import ControlStrategy, VelocitySensor
 from workbench.errors import InputError
 from workbench.pareto import TRANSCRIPTIONS, ParetoProblem, ParetoSettings
 from workbench.plant import Plant, build_plant
+from workbench.tomlfile import read_toml
 from workbench.weighting import axis_weighting, discretize
 
 __all__ = [
@@ -114,11 +114,13 @@ def _kind_name(kind: type | tuple[type, ...]) -> str:
 
 @dataclass(frozen=True)
 class BodySpec:
-    """The ``[body]`` section: a preset (optionally scaled) or explicit masses and links."""
+    """The ``[body]`` section: a preset or a body file (optionally scaled), or explicit
+    masses and links."""
 
     model: BodyModel
     anchors: str = "inertial"
     preset: str | None = None
+    preset_file: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -425,7 +427,8 @@ class Design:
             "axis": self.axis,
             "weighting": self.weighting,
             "anchors": self.body.anchors,
-            "body": self.body.preset or "explicit",
+            "body": self.body.preset
+            or (str(self.body.preset_file) if self.body.preset_file else "explicit"),
             "occupant_mass_kg": self.body.model.occupant_mass,
             "parameters": self.parameters,
             "travel_limit_m": self.suspension.travel_limit,
@@ -454,6 +457,8 @@ def _body(sec: _Section, axis: str) -> BodySpec:
     anchors = sec.get("anchors", str, "inertial")
     if anchors not in ("inertial", "cab"):
         raise sec._err("anchors", f"{anchors!r}; expected 'inertial' or 'cab'")
+    if sec.has("preset_file"):
+        return _body_from_file(sec, axis, anchors)
     if sec.has("preset"):
         name = sec.get("preset", str)
         if name not in PRESETS:
@@ -488,6 +493,26 @@ def _body(sec: _Section, axis: str) -> BodySpec:
     except InputError as err:
         raise InputError(f"[body] {err}", str(sec.source)) from None
     return BodySpec(model=model, anchors=anchors)
+
+
+def _body_from_file(sec: _Section, axis: str, anchors: str) -> BodySpec:
+    """``[body] preset_file``: a body file (``workbench identify --install`` of an
+    apparent-mass study), relative to the design file's folder or to the repository."""
+    if sec.has("preset"):
+        raise sec._err("preset_file", "give either preset or preset_file, not both")
+    rel = sec.get("preset_file", str, what="a body file (JSON)")
+    mass = sec.number("occupant_mass", None, "kg", 0.0, exclusive=True)
+    sec.finish()
+    tried = [sec.source.parent / rel, Path(__file__).resolve().parents[1] / rel]
+    path = next((p for p in tried if p.is_file()), None)
+    if path is None:
+        raise sec._err("preset_file", f"{rel!r} not found: tried {[str(p) for p in tried]}")
+    try:
+        model = load_body_file(path, axis)
+        model = model if mass is None else model.scaled(mass)
+    except InputError as err:
+        raise sec._err("preset_file", str(err)) from None
+    return BodySpec(model=model, anchors=anchors, preset_file=path)
 
 
 def _suspension(sec: _Section) -> SuspensionSpec:
@@ -735,14 +760,7 @@ def load_design(path: str | Path, element_dir: str | Path | None = None) -> Desi
         Naming the file, the key and what was expected, for anything wrong.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"design file {path} does not exist")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"not valid TOML: {err}", str(path)) from None
-    except UnicodeDecodeError:
-        raise InputError("not a text file", str(path)) from None
+    raw = read_toml(path, "design")
     top = _Section(raw, "top level", path)
     name = top.get("name", str, path.stem)
     description = top.get("description", str, "")
@@ -762,6 +780,8 @@ def load_design(path: str | Path, element_dir: str | Path | None = None) -> Desi
         if top.has(name)
     }
     top.finish()
+    if body.preset_file is not None:  # the body file's content is part of the study
+        raw = raw | {"body_file": hashlib.sha256(body.preset_file.read_bytes()).hexdigest()}
     if edir is not None:  # the refitted files are part of the resolved study
         raw = raw | {
             "element_dir": {

@@ -62,7 +62,6 @@ import socket
 import sys
 import tempfile
 import time
-import tomllib
 from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -72,6 +71,7 @@ from pathlib import Path
 from typing import Any
 
 from workbench.errors import InputError, WorkbenchError
+from workbench.tomlfile import read_toml
 
 __all__ = [
     "Axis",
@@ -84,7 +84,6 @@ __all__ = [
     "toml_dumps",
     "add_sweep_command",
     "cmd_sweep",
-    "main",
     "EXECUTORS",
     "JOB_KINDS",
 ]
@@ -506,14 +505,7 @@ def load_sweep(path: str | Path) -> Sweep:
         Naming the file, the key and what was expected, for anything wrong.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"sweep file {path} does not exist")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"not valid TOML: {err}", str(path)) from None
-    except UnicodeDecodeError:
-        raise InputError("not a text file", str(path)) from None
+    raw = read_toml(path, "sweep")
 
     def err(key: str, message: str) -> InputError:
         return InputError(f"{key}: {message}", str(path))
@@ -533,10 +525,7 @@ def load_sweep(path: str | Path) -> Sweep:
     design = path.parent / rel
     if not design.is_file():
         raise err("design", f"file {design} does not exist")
-    try:
-        base = tomllib.loads(design.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(f"not valid TOML: {e}", str(design)) from None
+    base = read_toml(design, "base design")
     kind = raw.get("job", "pareto")
     if kind not in JOB_KINDS:
         raise err("job", f"{kind!r}; expected one of {list(JOB_KINDS)}")
@@ -1510,49 +1499,3 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         )
         return 1
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m workbench.sweep SWEEP.toml [options]``: the sweep command on its own.
-
-    Parameters
-    ----------
-    argv
-        Arguments after the program name (default: ``sys.argv[1:]``).
-
-    Returns
-    -------
-    int
-        The exit code: 0, 1 (some job failed), 2 (a user mistake), 130 (interrupted).
-    """
-    parser = argparse.ArgumentParser(prog="python -m workbench.sweep")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_sweep_command(sub)
-    argv = list(sys.argv[1:] if argv is None else argv)
-    quiet = [a for a in argv if a in ("-q", "--quiet")]
-    rest = [a for a in argv if a not in ("-q", "--quiet")]
-    args = parser.parse_args([*quiet, "sweep", *rest])
-    handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(logging.Formatter("workbench: %(message)s"))
-    log.handlers[:] = [handler]
-    log.setLevel(logging.WARNING if args.quiet else logging.INFO)
-    log.propagate = False
-    try:
-        return int(args.func(args) or 0)
-    except WorkbenchError as err:
-        print(f"workbench: error: {err}", file=sys.stderr)
-        return err.exit_code
-    except OSError as err:
-        where = f" {err.filename}" if err.filename else ""
-        print(f"workbench: error:{where}: {err.strerror or err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("workbench: interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    from workbench.sweep import main as _main  # the module, not __main__, for the workers
-
-    sys.exit(_main())

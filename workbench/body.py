@@ -19,8 +19,11 @@ none; SCIENCE.md §1). :func:`seated_z_4dof` is a published vertical model.
 
 from __future__ import annotations
 
+import json
 import math
+import os
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -34,6 +37,7 @@ __all__ = [
     "seated_z_4dof",
     "PRESETS",
     "preset",
+    "load_body_file",
 ]
 
 Axis = Literal["x", "y", "z"]
@@ -372,3 +376,123 @@ def preset(name: str, occupant_mass: float | None = None) -> BodyModel:
     if name not in PRESETS:
         raise InputError(f"unknown body preset {name!r}; expected one of {sorted(PRESETS)}")
     return PRESETS[name]() if occupant_mass is None else PRESETS[name](occupant_mass)
+
+
+_BODY_FILE_KEYS = {
+    "format",
+    "name",
+    "axis",
+    "masses",
+    "mass_names",
+    "links",
+    "occupant_mass",
+    "note",
+    "anchors",
+    "units",
+    "standard_errors",
+    "provenance",
+}
+
+
+def load_body_file(path: str | os.PathLike[str], axis: str | None = None) -> BodyModel:
+    """A body read from a body file (JSON), as ``workbench identify --install`` writes it.
+
+    The format (``data/bodies/<name>.json``, written by
+    :func:`workbench.identify.apparent_mass.install_body`) is one JSON object:
+    ``axis`` (``"x"``, ``"y"`` or ``"z"``), ``masses`` (m_1..m_n in kg, m_1 the seat
+    frame), ``links`` (a list of ``{"a": j, "b": k, "c": N/m, "d": N s/m}``; without
+    ``b`` a link of mass a to an immovable part, c_j and d_j of eqs 3.4, 3.6), and
+    optionally ``name``, ``mass_names``, ``occupant_mass`` (kg: the body then scales
+    like a preset, :meth:`BodyModel.scaled`), ``note``, and, kept for the reader but not
+    used here, ``format``, ``anchors`` (the frame the links to immovable parts hung on
+    when the values were identified), ``units``, ``standard_errors`` and ``provenance``.
+
+    Parameters
+    ----------
+    path
+        The body file.
+    axis
+        If given, the axis the body must be for (a design's ``axis``).
+
+    Raises
+    ------
+    InputError
+        Naming the file and the key: a missing file, not JSON, an unknown or missing
+        key, a value of the wrong kind, another axis than ``axis``, or a body that
+        :class:`BodyModel` refuses.
+    """
+    path = Path(path)
+    src = str(path)
+    if not path.is_file():
+        raise InputError("body file not found", src)
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"not a JSON body file: {exc}", src) from None
+    if not isinstance(data, dict):
+        raise InputError("a body file holds one JSON object", src)
+    unknown = sorted(set(data) - _BODY_FILE_KEYS)
+    if unknown:
+        raise InputError(f"key {unknown[0]!r}: unknown; expected {sorted(_BODY_FILE_KEYS)}", src)
+    for key in ("axis", "masses", "links"):
+        if key not in data:
+            raise InputError(f"key {key!r}: missing", src)
+    if data["axis"] not in AXES:
+        raise InputError(f"key 'axis': {data['axis']!r}; expected one of {list(AXES)}", src)
+    if axis is not None and data["axis"] != axis:
+        raise InputError(
+            f"key 'axis': the body is for axis {data['axis']!r}, expected {axis!r}", src
+        )
+
+    def number(value: object, key: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputError(f"key {key!r}: expected a number, got {value!r}", src)
+        return float(value)
+
+    masses = data["masses"]
+    if not isinstance(masses, list) or not masses:
+        raise InputError("key 'masses': expected a non-empty list of masses in kg", src)
+    masses = tuple(number(m, f"masses[{i}]") for i, m in enumerate(masses))
+    if not isinstance(data["links"], list):
+        raise InputError("key 'links': expected a list of {a, b, c, d}", src)
+    links = []
+    for i, item in enumerate(data["links"]):
+        key = f"links[{i}]"
+        if not isinstance(item, dict):
+            raise InputError(f"key {key!r}: expected an object {{a, b, c, d}}", src)
+        extra = sorted(set(item) - {"a", "b", "c", "d"})
+        if extra or "a" not in item:
+            what = f"{extra[0]!r} is unknown" if extra else "'a' is missing"
+            raise InputError(f"key {key!r}: {what}; expected a, b (optional), c, d", src)
+        ends = [item["a"], item.get("b")]
+        if (
+            any(isinstance(j, bool) or not isinstance(j, int | None) for j in ends)
+            or ends[0] is None
+        ):
+            raise InputError(f"key {key!r}: a and b must be mass indices (1-based)", src)
+        c = number(item.get("c", 0.0), f"{key}.c")
+        d = number(item.get("d", 0.0), f"{key}.d")
+        links.append(Link(ends[0], ends[1], c, d))
+    occupant = data.get("occupant_mass")
+    if occupant is not None:
+        occupant = number(occupant, "occupant_mass")
+    names = data.get("mass_names", [])
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise InputError("key 'mass_names': expected a list of strings", src)
+    if names and len(names) != len(masses):
+        raise InputError(f"key 'mass_names': {len(names)} names for {len(masses)} masses", src)
+    for key in ("name", "note"):
+        if not isinstance(data.get(key, ""), str):
+            raise InputError(f"key {key!r}: expected a string", src)
+    try:
+        return BodyModel(
+            masses=masses,
+            links=tuple(links),
+            axis=data["axis"],
+            name=data.get("name", path.stem),
+            mass_names=tuple(names),
+            occupant_mass=occupant,
+            note=data.get("note", f"body file {path.name}"),
+        )
+    except InputError as err:
+        raise InputError(str(err), src) from None

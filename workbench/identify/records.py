@@ -82,6 +82,12 @@ from workbench.actuators.mr_damper import (
     rk4_step,
 )
 from workbench.errors import InputError
+from workbench.identify.signals import (
+    SignalSpec,
+    parse_signal_spec,
+    read_signals,
+    split_signals,
+)
 
 __all__ = [
     "MODELS",
@@ -158,7 +164,9 @@ _TOP_KEYS = {
     "threads": "threads for the record maps",
     "model_options": "options of the model",
     "description": "free text",
-    "velocity": "'column' (the v column as given) or 'central' (central differences of x)",
+    "velocity": "'column' (the v column as given), 'central' (central differences of x) "
+    "or, with [signals], 'derived' (signals.velocity_filter)",
+    "signals": "how raw record files are read (workbench.identify.signals)",
 }
 
 
@@ -172,14 +180,27 @@ class RecordSpec:
     file
         File name relative to the data root.
     current
-        Constant command input during the record (A for a damper).
+        Constant command input during the record (A for a damper); None when the record
+        carries its input as a ``u`` column and no constant is declared.
     role
         ``"fit"`` or ``"validate"``.
+    signals
+        How the raw file is read (the study's ``[signals]`` with the record's own
+        ``signals`` keys over it), or None for the plain path.
+    part
+        ``"fit"`` or ``"validate"``: which part of a split record this is; None unsplit.
     """
 
     file: str
-    current: float
+    current: float | None
     role: str
+    signals: SignalSpec | None = None
+    part: str | None = None
+
+    @property
+    def label(self) -> str:
+        """The record's name in results: the file, with ``:fit``/``:validate`` when split."""
+        return self.file if self.part is None else f"{self.file}:{self.part}"
 
 
 @dataclass(frozen=True)
@@ -279,7 +300,11 @@ class RecordStudy:
         ``"column"``: the model is driven by the v column as given; ``"central"``: by
         the central difference of x (second order; the UTFSM v column is the backward
         difference (x_k − x_k−1)/Δt, half a sample late). Default ``"column"`` when
-        there is a v column, else ``"central"``.
+        there is a v column, else ``"central"``. With ``[signals]``: ``"column"`` or
+        ``"derived"`` (by ``signals.velocity_filter``, default without a v column).
+    signals
+        The study's ``[signals]`` table (raw-signal path), or None for the plain path;
+        each record's own (merged) spec is in :attr:`RecordSpec.signals`.
     """
 
     path: Path
@@ -291,10 +316,21 @@ class RecordStudy:
     records: tuple[RecordSpec, ...]
     options: FitOptions
     velocity: str = "column"
+    signals: SignalSpec | None = None
 
     def to_json(self) -> dict[str, Any]:
-        """The resolved specification as plain data."""
+        """The resolved specification as plain data (with ``signals``: the declared
+        processing of the raw files, and each record's own where it differs)."""
         opts = self.options
+
+        def record(r: RecordSpec) -> dict[str, Any]:
+            out: dict[str, Any] = {"file": r.file, "current": r.current, "role": r.role}
+            if r.part is not None:
+                out["part"] = r.part
+            if r.signals is not None and r.signals != self.signals:
+                out["signals"] = r.signals.to_json()
+            return out
+
         return {
             "path": str(self.path),
             "model": self.model,
@@ -302,9 +338,8 @@ class RecordStudy:
             "columns": list(self.columns),
             "units": dict(self.units),
             "velocity": self.velocity,
-            "records": [
-                {"file": r.file, "current": r.current, "role": r.role} for r in self.records
-            ],
+            "signals": self.signals.to_json() if self.signals is not None else None,
+            "records": [record(r) for r in self.records],
             "options": {
                 "starts": opts.starts,
                 "seed": opts.seed,
@@ -391,6 +426,14 @@ def load_study(
 ) -> RecordStudy:
     """Read and validate a record-based study file (TOML).
 
+    Two ways to describe the record files: the plain path (``columns`` in file order,
+    ``units``, whitespace- or comma-separated text) and the raw-signal path (a
+    ``[signals]`` table, :mod:`workbench.identify.signals`: CSV of any delimiter with or
+    without a header, or MAT variables; a column map, units, rates, velocity derived
+    from the stroke, resampling, trimming and splitting). A record's own ``signals``
+    table replaces the study's keys it names (e.g. its ``sample_rate``). A split record
+    becomes two records, ``<file>:fit`` and ``<file>:validate``.
+
     Parameters
     ----------
     path
@@ -406,8 +449,8 @@ def load_study(
     Raises
     ------
     InputError
-        For a missing or malformed file, an unknown key, model, parameter, unit or
-        role, a bound with lower > upper, or a study without fit records. The message
+        For a missing or malformed file, an unknown key, model, parameter, unit, quantity
+        or role, a bound with lower > upper, or a study without fit records. The message
         names the file and the key.
     """
     path = Path(path)
@@ -424,7 +467,10 @@ def load_study(
         raise InputError(
             f"unknown key(s) {sorted(unknown)}; expected some of {sorted(_TOP_KEYS)}", src
         )
-    for key in ("model", "columns", "records"):
+    raw_signals = raw.get("signals")
+    if raw_signals is not None and not isinstance(raw_signals, dict):
+        raise InputError(f"key 'signals' must be a table, got {raw_signals!r}", src)
+    for key in ("model", "records") + (("columns",) if raw_signals is None else ()):
         if key not in raw:
             raise InputError(f"missing key {key!r} ({_TOP_KEYS[key]})", src)
     model = raw["model"]
@@ -432,33 +478,51 @@ def load_study(
         raise InputError(
             f"key 'model': unknown model {model!r}; expected one of {sorted(MODELS)}", src
         )
-    # columns and units
-    columns = raw["columns"]
-    if not isinstance(columns, list) or not all(isinstance(c, str) for c in columns):
-        raise InputError(f"key 'columns' must be a list of names, got {columns!r}", src)
-    for c in columns:
-        if c not in _UNITS and c not in _SKIP_COLUMNS:
-            raise InputError(
-                f"key 'columns': unknown column {c!r}; expected t, x, v, F or '_' to skip", src
-            )
-    named = [c for c in columns if c not in _SKIP_COLUMNS]
-    if len(set(named)) != len(named):
-        raise InputError(f"key 'columns': repeated column name in {columns!r}", src)
-    for c in ("t", "x", "F"):
-        if c not in named:
-            raise InputError(f"key 'columns': column {c!r} is required, got {columns!r}", src)
-    units_raw = raw.get("units", {})
-    if not isinstance(units_raw, dict):
-        raise InputError(f"key 'units' must be a table, got {units_raw!r}", src)
-    units = {c: _SI_UNITS[c] for c in named}
-    for c, u in units_raw.items():
-        if c not in named:
-            raise InputError(f"key 'units.{c}': no such column in {columns!r}", src)
-        if u not in _UNITS[c]:
-            raise InputError(
-                f"key 'units.{c}': unknown unit {u!r}; expected one of {sorted(_UNITS[c])}", src
-            )
-        units[c] = u
+    if raw_signals is not None:
+        for key in ("columns", "units"):
+            if key in raw:
+                raise InputError(
+                    f"key {key!r}: with a [signals] table the columns and units are given as "
+                    f"signals.{key}",
+                    src,
+                )
+        columns: list[str] = []
+        units: dict[str, str] = {}
+        named = (
+            list(raw_signals.get("columns", {}).values())
+            if isinstance(raw_signals.get("columns"), dict)
+            else []
+        )
+    else:
+        # columns and units (plain path)
+        columns = raw["columns"]
+        if not isinstance(columns, list) or not all(isinstance(c, str) for c in columns):
+            raise InputError(f"key 'columns' must be a list of names, got {columns!r}", src)
+        for c in columns:
+            if c not in _UNITS and c not in _SKIP_COLUMNS:
+                raise InputError(
+                    f"key 'columns': unknown column {c!r}; expected t, x, v, F or '_' to skip",
+                    src,
+                )
+        named = [c for c in columns if c not in _SKIP_COLUMNS]
+        if len(set(named)) != len(named):
+            raise InputError(f"key 'columns': repeated column name in {columns!r}", src)
+        for c in ("t", "x", "F"):
+            if c not in named:
+                raise InputError(f"key 'columns': column {c!r} is required, got {columns!r}", src)
+        units_raw = raw.get("units", {})
+        if not isinstance(units_raw, dict):
+            raise InputError(f"key 'units' must be a table, got {units_raw!r}", src)
+        units = {c: _SI_UNITS[c] for c in named}
+        for c, u in units_raw.items():
+            if c not in named:
+                raise InputError(f"key 'units.{c}': no such column in {columns!r}", src)
+            if u not in _UNITS[c]:
+                raise InputError(
+                    f"key 'units.{c}': unknown unit {u!r}; expected one of {sorted(_UNITS[c])}",
+                    src,
+                )
+            units[c] = u
     # data root
     if data_root is not None:
         root = Path(data_root)
@@ -469,11 +533,19 @@ def load_study(
             raise InputError(f"key 'data_root' must be a string, got {raw['data_root']!r}", src)
         root = (path.parent / raw["data_root"]).resolve()
     # velocity input
-    velocity = raw.get("velocity", "column" if "v" in named else "central")
-    if velocity not in ("column", "central"):
-        raise InputError(f"key 'velocity': {velocity!r}; expected 'column' or 'central'", src)
-    if velocity == "column" and "v" not in named:
-        raise InputError("key 'velocity' = 'column' but there is no v column", src)
+    if raw_signals is not None:
+        velocity = raw.get("velocity", "column" if "v" in named else "derived")
+        if velocity not in ("column", "derived"):
+            raise InputError(
+                f"key 'velocity': {velocity!r}; expected 'column' or 'derived' (with [signals])",
+                src,
+            )
+    else:
+        velocity = raw.get("velocity", "column" if "v" in named else "central")
+        if velocity not in ("column", "central"):
+            raise InputError(f"key 'velocity': {velocity!r}; expected 'column' or 'central'", src)
+        if velocity == "column" and "v" not in named:
+            raise InputError("key 'velocity' = 'column' but there is no v column", src)
     # options
     opts = _load_options(raw, src)
     element = make_element(model, opts.model_options, src)
@@ -497,6 +569,33 @@ def load_study(
                 src,
             )
     lo_in, hi_in = element.input_bounds()
+    input_unit = element.inputs[0].unit
+
+    def signal_spec(table: dict[str, Any], where: str) -> SignalSpec:
+        spec = parse_signal_spec(table, where, src, input_unit)
+        if "u" in spec.quantities and len(element.inputs) != 1:
+            raise InputError(
+                f"key '{where}.columns': one input column 'u' but model {model!r} has "
+                f"{len(element.inputs)} inputs",
+                src,
+            )
+        if velocity == "column" and "v" not in spec.quantities:
+            raise InputError(f"key 'velocity' = 'column' but {where}.columns maps no 'v'", src)
+        if velocity == "derived" and spec.velocity_filter is None:
+            raise InputError(
+                f"key '{where}.velocity_filter' missing: the velocity is derived from the "
+                "stroke (no v column, or velocity = 'derived'); expected e.g. { method = "
+                "'butterworth', cutoff_hz = 25.0 }",
+                src,
+            )
+        return spec
+
+    study_signals = signal_spec(raw_signals, "signals") if raw_signals is not None else None
+    if study_signals is not None:
+        columns = list(study_signals.quantities)
+        units = {
+            q: study_signals.units.get(q, input_unit if q == "u" else _SI_UNITS[q]) for q in columns
+        }
     # records
     recs_raw = raw["records"]
     if not isinstance(recs_raw, list) or not recs_raw:
@@ -506,30 +605,50 @@ def load_study(
         where = f"records[{k}]"
         if not isinstance(rec, dict):
             raise InputError(f"key '{where}' must be a table, got {rec!r}", src)
-        extra = set(rec) - {"file", "current", "role"}
+        allowed = {"file", "current", "role"} | ({"signals"} if raw_signals is not None else set())
+        extra = set(rec) - allowed
         if extra:
             raise InputError(
-                f"key '{where}': unknown key(s) {sorted(extra)}; expected file, current, role",
+                f"key '{where}': unknown key(s) {sorted(extra)}; expected some of "
+                f"{sorted(allowed)}",
                 src,
             )
         if "file" not in rec or not isinstance(rec["file"], str):
             raise InputError(f"key '{where}.file' missing or not a string", src)
-        if "current" not in rec:
+        spec = study_signals
+        if "signals" in rec:
+            if not isinstance(rec["signals"], dict):
+                raise InputError(f"key '{where}.signals' must be a table", src)
+            spec = signal_spec({**raw_signals, **rec["signals"]}, f"{where}.signals")
+        has_u = spec is not None and "u" in spec.quantities
+        if "current" not in rec and not has_u:
             raise InputError(f"key '{where}.current' missing ({rec['file']})", src)
-        cur = _number(rec["current"], f"key '{where}.current' ({rec['file']})", source=src)
-        if not lo_in[0] <= cur <= hi_in[0]:
-            raise InputError(
-                f"key '{where}.current' ({rec['file']}): {cur} A outside the input range "
-                f"[{lo_in[0]}, {hi_in[0]}] A",
-                src,
-            )
+        cur = None
+        if "current" in rec:
+            cur = _number(rec["current"], f"key '{where}.current' ({rec['file']})", source=src)
+            if not lo_in[0] <= cur <= hi_in[0]:
+                raise InputError(
+                    f"key '{where}.current' ({rec['file']}): {cur} {input_unit} outside the "
+                    f"input range [{lo_in[0]}, {hi_in[0]}] {input_unit}",
+                    src,
+                )
+        if spec is not None and spec.split:
+            if "role" in rec:
+                raise InputError(
+                    f"key '{where}.role' ({rec['file']}): a split record has both roles "
+                    "(its first part is fitted, the rest validates); remove 'role'",
+                    src,
+                )
+            records.append(RecordSpec(rec["file"], cur, "fit", spec, "fit"))
+            records.append(RecordSpec(rec["file"], cur, "validate", spec, "validate"))
+            continue
         role = rec.get("role", "fit")
         if role not in _ROLES:
             raise InputError(
                 f"key '{where}.role' ({rec['file']}): {role!r}; expected 'fit' or 'validate'",
                 src,
             )
-        records.append(RecordSpec(rec["file"], cur, role))
+        records.append(RecordSpec(rec["file"], cur, role, spec))
     if not any(r.role == "fit" for r in records):
         raise InputError("no record has role 'fit'; at least one is needed", src)
     return RecordStudy(
@@ -542,6 +661,7 @@ def load_study(
         records=tuple(records),
         options=opts,
         velocity=velocity,
+        signals=study_signals,
     )
 
 
@@ -688,11 +808,18 @@ def _parse_table(path: Path, ncols: int) -> tuple[np.ndarray, np.ndarray]:
 def load_record(study: RecordStudy, spec: RecordSpec) -> MeasuredRecord:
     """Read one record of a study and convert it to SI.
 
+    With ``spec.signals`` the file goes through the raw-signal path
+    (:func:`workbench.identify.signals.read_signals`, then the split part
+    ``spec.part``); the record is named ``spec.label``. A record with a ``u`` column and
+    no declared ``current`` gets the mean of ``u`` as its ``current``.
+
     Raises
     ------
     InputError
         Missing file, wrong number of columns, a non-number or NaN, time not strictly
         increasing, or a stroke without excitation; the message names the file and line.
+        On the raw-signal path also a missing column or variable, an unknown unit, rates
+        that cannot be reconciled, and an input out of its physical range.
     """
     path = study.data_root / spec.file
     if not path.is_file():
@@ -701,20 +828,40 @@ def load_record(study: RecordStudy, spec: RecordSpec) -> MeasuredRecord:
             f"{study.data_root})",
             str(study.path),
         )
-    data, lines = _parse_table(path, len(study.columns))
-    cols = {c: data[:, k] for k, c in enumerate(study.columns) if c not in _SKIP_COLUMNS}
-    t = cols["t"] * _UNITS["t"][study.units["t"]]
-    bad = np.nonzero(np.diff(t) <= 0)[0]
-    if bad.size:
-        k = bad[0] + 1
-        raise InputError(
-            f"line {lines[k]}: time {t[k]} s does not increase (previous {t[k - 1]} s)",
-            str(path),
+    u = None
+    current = spec.current
+    if spec.signals is not None:
+        channel = make_element(study.model, study.options.model_options, str(study.path)).inputs[0]
+        sig = read_signals(
+            path,
+            spec.signals,
+            channel.unit,
+            (channel.lower, channel.upper),
+            derive=study.velocity == "derived",
         )
-    x = cols["x"] * _UNITS["x"][study.units["x"]]
-    v_column = cols["v"] * _UNITS["v"][study.units["v"]] if "v" in cols else None
-    v = v_column if study.velocity == "column" else np.gradient(x, t)
-    force = cols["F"] * _UNITS["F"][study.units["F"]]
+        if spec.part is not None:
+            sig = split_signals(sig, spec.signals, str(path))[0 if spec.part == "fit" else 1]
+        t, x, force, v_column, u = sig.t, sig.x, sig.force, sig.v, sig.u
+        v = v_column if study.velocity == "column" else sig.v_derived
+        assert v is not None  # load_study requires a v column or a velocity filter
+        if current is None:
+            assert u is not None  # load_study requires a current or a u column
+            current = float(np.mean(u))
+    else:
+        data, lines = _parse_table(path, len(study.columns))
+        cols = {c: data[:, k] for k, c in enumerate(study.columns) if c not in _SKIP_COLUMNS}
+        t = cols["t"] * _UNITS["t"][study.units["t"]]
+        bad = np.nonzero(np.diff(t) <= 0)[0]
+        if bad.size:
+            k = bad[0] + 1
+            raise InputError(
+                f"line {lines[k]}: time {t[k]} s does not increase (previous {t[k - 1]} s)",
+                str(path),
+            )
+        x = cols["x"] * _UNITS["x"][study.units["x"]]
+        v_column = cols["v"] * _UNITS["v"][study.units["v"]] if "v" in cols else None
+        v = v_column if study.velocity == "column" else np.gradient(x, t)
+        force = cols["F"] * _UNITS["F"][study.units["F"]]
     if np.ptp(x) <= 1e-9 or np.ptp(v) <= 1e-12:
         raise InputError(
             f"no excitation: the stroke is constant (peak-to-peak {np.ptp(x):.3g} m); "
@@ -723,7 +870,8 @@ def load_record(study: RecordStudy, spec: RecordSpec) -> MeasuredRecord:
         )
     if np.ptp(force) <= 0:
         raise InputError("the force is constant: NRMSE is undefined", str(path))
-    return MeasuredRecord(spec.file, spec.role, spec.current, path, t, x, v, force, v_column)
+    assert current is not None
+    return MeasuredRecord(spec.label, spec.role, current, path, t, x, v, force, v_column, u)
 
 
 def load_records(study: RecordStudy) -> tuple[MeasuredRecord, ...]:
@@ -1902,6 +2050,37 @@ def _plot_frequency_response(fr: FrequencyResponse, path: Path) -> None:
     plt.close(fig)
 
 
+def _signals_lines(study: dict[str, Any]) -> list[str]:
+    """Report lines on how raw record files were read (raw-signal path only)."""
+    sig = study.get("signals")
+    if not sig:
+        return []
+    vf = sig.get("velocity_filter")
+    split = sig.get("split")
+    lines = [
+        f"- signals: format {sig['format']}, delimiter {sig['delimiter']}, header "
+        f"{sig['header']}; columns {sig['columns']} (name in file → quantity); units "
+        f"{study.get('units')}",
+        f"- rates: time column or sample_rate {sig['sample_rate_hz']} Hz, per signal "
+        f"{sig['sample_rates_hz'] or '–'}; resampled to "
+        + (f"{sig['resample_hz']:g} Hz ({sig['resample_method']})" if sig["resample_hz"] else "–"),
+        f"- velocity: {study.get('velocity')}"
+        + (f", {vf['description']}" if vf and study.get("velocity") == "derived" else ""),
+        f"- trim: {sig['trim_s'] if sig['trim_s'] else '–'} s; split: "
+        + (
+            "–"
+            if not split
+            else f"first {split['fraction']:g} of each record fitted, the rest validates"
+            if "fraction" in split
+            else f"first {split['time_s']:g} s of each record fitted, the rest validates"
+        ),
+    ]
+    own = [r["file"] for r in study.get("records", []) if "signals" in r]
+    if own:
+        lines.append(f"- records with their own signals keys: {', '.join(sorted(set(own)))}")
+    return lines
+
+
 def _report(result: IdentificationResult) -> str:
     def fmt(v: float | None) -> str:
         return "–" if v is None else f"{v:.4f}"
@@ -1922,6 +2101,7 @@ def _report(result: IdentificationResult) -> str:
             else " (as given in the records)"
         ),
     ]
+    lines += _signals_lines(result.spec.get("study", {}))
     for role, label in (
         ("fit", "fit records"),
         ("validate", "validation records"),

@@ -737,6 +737,11 @@ class BoucWenDamper(ControlElement):
     def _current(self, s: Any, u: Any) -> Any:
         return s[2] if self.coil_lag else u[0]
 
+    @staticmethod
+    def _mechanical(s: Any) -> Any:
+        """The states y, z of the force law (without the coil lag's i_eff, last)."""
+        return s[0:2]
+
     def force_at(self, current: Any, s: Any, x: Any, v: Any, p: Any) -> Any:
         """Element force (N) with the law evaluated at a given (effective) current (A)."""
         form = self.constant_input_form()
@@ -756,13 +761,14 @@ class BoucWenDamper(ControlElement):
     def dynamics(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
         form = self.constant_input_form()
         i = self._current(s, u)
-        core = form.rates(s, x, v, form.rho_dyn(p, i))
+        # the hysteresis sees (y, z) only: with a coil lag, i_eff is the last state
+        core = form.rates(self._mechanical(s), x, v, form.rho_dyn(p, i))
         if self.coil_lag:
             core = ca.vertcat(core, (u[0] - s[2]) / self._p(p, "tau_coil"))
         return core
 
     def force(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        return self.force_at(self._current(s, u), s, x, v, p)
+        return self.force_at(self._current(s, u), self._mechanical(s), x, v, p)
 
     def _build_inverse(self) -> ca.Function:
         ns, npar = len(self.states), len(self.parameters)

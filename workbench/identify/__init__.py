@@ -3,11 +3,11 @@
 Two shapes of study: record-based (force records along a measured motion, fitted by
 simulating the element over each whole record; :mod:`workbench.identify.records`) and
 force maps (static force against input and stroke; :mod:`workbench.identify.force_map`).
-A third fits a body model, not a control element, to an apparent-mass or
-transmissibility curve (:mod:`workbench.identify.apparent_mass`).
+A model-choice study (``models`` or ``[[candidates]]``) fits several candidate models to
+the same records and tabulates NRMSE, parameter count, AIC and BIC
+(:mod:`workbench.identify.model_choice`).
 :func:`identify_study` reads a study file and dispatches on its shape: a study with
-``[apparent_mass]`` is a body fit, one with ``[[records]]`` is record-based, any other
-goes to the force-map fit.
+``[[records]]`` is record-based, any other goes to the force-map fit.
 """
 
 from __future__ import annotations
@@ -50,9 +50,9 @@ def identify_study(
 
     Returns
     -------
-    IdentificationResult, ApparentMassResult or the force-map fit's result
-        Each carries ``status`` and ``converged``; a fit that did not converge is
-        returned (and written), not raised.
+    IdentificationResult or the force-map fit's result
+        A record-based result carries ``status`` and ``converged``; a fit that did not
+        converge is returned (and written), not raised.
     """
     path = Path(path)
     if not path.is_file():
@@ -64,13 +64,13 @@ def identify_study(
         raise InputError(f"not valid TOML: {exc}", str(path)) from exc
     out_dir = Path(out) if out is not None else Path.cwd() / "results" / path.stem
     say = progress or log.info
-    if "apparent_mass" in spec:  # a body model from a frequency-response curve
-        from workbench.identify import apparent_mass
+    from workbench.identify import model_choice
 
-        body_fit = apparent_mass.run_study(path, data_root=data_root, progress=say)
-        body_fit.write(out_dir)
+    if model_choice.is_model_choice(spec):  # several candidates on the same records
+        choice = model_choice.run_choice_study(path, data_root=data_root, progress=say)
+        choice.write(out_dir)
         say(f"results written to {out_dir}")
-        return body_fit
+        return choice
     if "records" in spec:
         result = _records.run_study(path, data_root=data_root, progress=say)
         result.write(out_dir)
@@ -99,6 +99,10 @@ def install_fit(result: Any, data_dir: str | os.PathLike[str]) -> Path:
     Path
         The file written, ``<data_dir>/<study stem>.json``.
     """
+    from workbench.identify import model_choice
+
+    if isinstance(result, model_choice.ModelChoiceResult):  # its chosen candidate
+        return model_choice.install_choice(result, data_dir)
     if isinstance(result, IdentificationResult):
         return _records.install_fit(result, data_dir)
     from workbench.identify import force_map

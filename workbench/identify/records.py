@@ -942,11 +942,55 @@ def record_substeps(
         return 0
     h = float(np.max(np.diff(rec.t)))
     m = math.ceil(h / options.max_substep - 1e-9)
-    kappa = _kappa_bound(element, rec.current, options, p_ref)
+    bounds = [_kappa_bound(element, i, options, p_ref) for i in record_currents(rec)]
+    kappa = max((b for b in bounds if b is not None), default=None)
     if kappa is not None:
         vmax = float(np.max(np.abs(rec.v)))
         m = max(m, math.ceil(h * kappa * vmax / options.stability_factor - 1e-9))
+    tau = _lag_floor(element, rec, options, p_ref)
+    if tau is not None:
+        # the coil lag di/dt = (u − i)/τ relaxes at 1/τ: h/τ ≤ stability_factor
+        m = max(m, math.ceil(h / (tau * options.stability_factor) - 1e-9))
     return max(1, m)
+
+
+def record_currents(rec: MeasuredRecord) -> list[float]:
+    """The inputs a record visits (A for a damper): its constant ``current``, or for a
+    time-varying input ``u`` its distinct values (11 points across its range when it
+    takes more than 11). The hysteresis stiffness bound and the sub-steps hold at each.
+
+    Parameters
+    ----------
+    rec
+        A measured record.
+    """
+    if rec.u is None:
+        return [float(rec.current)]
+    values = np.unique(np.asarray(rec.u, dtype=float))
+    if values.size > 11:
+        values = np.linspace(values[0], values[-1], 11)
+    return [float(v) for v in values]
+
+
+def _input_varies(rec: MeasuredRecord) -> bool:
+    return rec.u is not None and bool(np.ptp(rec.u) > 0)
+
+
+def _lag_floor(
+    element: ControlElement, rec: MeasuredRecord, options: FitOptions, p_ref: np.ndarray
+) -> float | None:
+    """Smallest coil-lag time constant (s) the simulation of a record must resolve, or
+    None when the record's input does not vary (the lag then stays at rest) or the
+    element has no lag: the fixed value, else the lower bound of ``tau_coil`` (the
+    study's, or the parameter's) or its start value if smaller."""
+    names = element.parameter_names
+    if "tau_coil" not in names or not _input_varies(rec):
+        return None
+    if "tau_coil" in options.fixed:
+        return float(options.fixed["tau_coil"])
+    param = next(q for q in element.parameters if q.name == "tau_coil")
+    lower = options.bounds.get("tau_coil", (param.lower, param.upper))[0]
+    return float(min(max(lower, 1e-12), p_ref[names.index("tau_coil")]))
 
 
 _BLOCK = 16  # RK4 steps per mapaccum iteration
@@ -1025,18 +1069,25 @@ class _Features:
     ) -> None:
         form = self.form
         nv, nc = len(self.var), len(self.per_record)
-        xs, vs = ca.SX.sym("x"), ca.SX.sym("v")
+        xs, vs, us = ca.SX.sym("x"), ca.SX.sym("v"), ca.SX.sym("u")
         rvs, rcs = ca.SX.sym("rv", nv), ca.SX.sym("rc", nc)
-        feat = ca.Function(
-            "feature",
-            [xs, vs, rvs, rcs],
-            [form.feature(ca.SX(0, 1), xs, vs, self._assemble(rvs, rcs))],
-        )
+        full = self._assemble(rvs, rcs)
+        if isinstance(form, _DrivenForm):  # the input at each sample
+            feat = ca.Function(
+                "feature", [xs, vs, us, rvs, rcs], [form.feature(ca.SX(0, 1), xs, vs, us, full)]
+            )
+        else:
+            feat = ca.Function(
+                "feature", [xs, vs, rvs, rcs], [form.feature(ca.SX(0, 1), xs, vs, full)]
+            )
         for j, rec in enumerate(records):
             n = rec.t.size
             fmap = feat.map(n)
             rsym = ca.MX.sym("rv", nv)
-            y = fmap(rec.x[None, :], rec.v[None, :], rsym, ca.DM(np.reshape(rc[j], (-1, 1)))).T
+            signals = [rec.x[None, :], rec.v[None, :]]
+            if isinstance(form, _DrivenForm):
+                signals.append(_record_input(rec)[None, :])
+            y = fmap(*signals, rsym, ca.DM(np.reshape(rc[j], (-1, 1)))).T
             self.phi.append(ca.Function("rec", [rsym], [y])(rv[j]))
             if jacobian and nv:
                 phi_j, jac = ca.Function("rec_j", [rsym], [y, ca.jacobian(y, rsym)])(rv[j])
@@ -1069,22 +1120,39 @@ class _Features:
         form = self.form
         ns, nv, nc = len(form.states), len(self.var), len(self.per_record)
         nr = nv + nc
+        driven = isinstance(form, _DrivenForm)
+        nw = 8 if driven else 6
 
         def rhs(s: Any, w: Any, rho: Any) -> Any:
-            return form.rates(s, w[0], w[1], self._assemble(rho[:nv], rho[nv:]))
+            full = self._assemble(rho[:nv], rho[nv:])
+            if driven:
+                return form.rates(s, w[0], w[1], w[2], full)
+            return form.rates(s, w[0], w[1], full)
 
-        rk4 = rk4_step(rhs, ns, 2, nr, 1, "rk4")
+        rk4 = rk4_step(rhs, ns, 3 if driven else 2, nr, 1, "rk4")
         s = ca.SX.sym("s", ns)
-        w = ca.SX.sym("w", 6)  # x_a, x_b, v_a, v_b, h, reset
+        # x_a, x_b, v_a, v_b, h, reset; driven: u_hold (the input over the step, held),
+        # u_end (the input at the step's end sample, for the force there)
+        w = ca.SX.sym("w", nw)
         rho = ca.SX.sym("rho", nr)
         full = self._assemble(rho[:nv], rho[nv:])
-        s_in = ca.if_else(w[5] > 0.5, form.initial_state(w[0], w[2], full), s)
-        s1 = rk4(s_in, ca.vertcat(w[0], w[2]), ca.vertcat(w[1], w[3]), w[4], rho)
-        phi = ca.vertcat(form.feature(s_in, w[0], w[2], full), form.feature(s1, w[1], w[3], full))
+        if driven:
+            u_h, u_e = w[6], w[7]
+            s_in = ca.if_else(w[5] > 0.5, form.initial_state(w[0], w[2], u_h, full), s)
+            s1 = rk4(s_in, ca.vertcat(w[0], w[2], u_h), ca.vertcat(w[1], w[3], u_h), w[4], rho)
+            phi = ca.vertcat(
+                form.feature(s_in, w[0], w[2], u_h, full), form.feature(s1, w[1], w[3], u_e, full)
+            )
+        else:
+            s_in = ca.if_else(w[5] > 0.5, form.initial_state(w[0], w[2], full), s)
+            s1 = rk4(s_in, ca.vertcat(w[0], w[2]), ca.vertcat(w[1], w[3]), w[4], rho)
+            phi = ca.vertcat(
+                form.feature(s_in, w[0], w[2], full), form.feature(s1, w[1], w[3], full)
+            )
         one = ca.Function("macro_step", [s, w, rho], [s1, phi])
         # K steps per mapaccum iteration: fewer calls of the VM, same arithmetic
         sb = ca.SX.sym("s", ns)
-        wb = ca.SX.sym("w", 6, _BLOCK)
+        wb = ca.SX.sym("w", nw, _BLOCK)
         rb = ca.SX.sym("rho", nr, _BLOCK)
         state, phis_b = sb, []
         for k in range(_BLOCK):
@@ -1104,7 +1172,15 @@ class _Features:
             h = np.repeat(np.diff(rec.t) / m, m)
             reset = np.zeros(h.size)
             reset[0] = 1.0
-            cols.append(np.vstack([xa, xb, va, vb, h, reset]))
+            rows = [xa, xb, va, vb, h, reset]
+            if driven:
+                # zero-order hold: u_k acts over [t_k, t_k+1); the force at t_k+1 sees u_k+1
+                u = _record_input(rec)
+                u_hold = np.repeat(u[:-1], m)
+                u_end = u_hold.copy()
+                u_end[m - 1 :: m] = u[1:]
+                rows += [u_hold, u_end]
+            cols.append(np.vstack(rows))
             # φ(t_0) is phi_in of column 0; φ(t_k+1) is phi_out of column (k+1) m − 1
             starts_out.append(np.arange(1, rec.t.size) * m - 1)
         nchain = max(1, min(threads, len(records)))
@@ -1131,10 +1207,9 @@ class _Features:
             pad = length - offset
             if pad or not members:
                 # zero-length steps at rest: the state does not move
-                last = cols[members[-1]][:, -1] if members else np.zeros(6)
-                filler = np.tile(
-                    np.array([last[1], last[1], 0.0, 0.0, 0.0, 0.0])[:, None], (1, pad)
-                )
+                last = cols[members[-1]][:, -1] if members else np.zeros(nw)
+                rest = [last[1], last[1], 0.0, 0.0, 0.0, 0.0] + [last[-1]] * (nw - 6)
+                filler = np.tile(np.array(rest)[:, None], (1, pad))
                 w_parts.append(filler)
                 rv_parts.append(ca.repmat(rv[members[-1]] if members else ca.DM.zeros(nv), 1, pad))
                 rc_parts.append(np.zeros((nc, pad)))
@@ -1142,7 +1217,7 @@ class _Features:
             rv_all.append(ca.horzcat(*rv_parts) if nv else ca.DM(0, length))
             rc_all.append(np.hstack(rc_parts) if nc else np.zeros((0, length)))
         chain = step.mapaccum(length // _BLOCK)
-        ws = ca.MX.sym("W", 6, length)
+        ws = ca.MX.sym("W", nw, length)
         rvs = ca.MX.sym("RV", nv, length)
         rcs = ca.MX.sym("RC", nc, length)
         s_init = ca.DM.zeros(ns)
@@ -1166,7 +1241,7 @@ class _Features:
                 states,
                 phis,
                 ca.DM(ns, nv),
-                ca.DM(6, length * nv),
+                ca.DM(nw, length * nv),
                 ca.horzcat(*seeds),
             )
             sens_fn = ca.Function("chain_j", [ws, rvs, rcs], [phis, sens[1]])
@@ -1231,10 +1306,16 @@ class _Setup:
         return p
 
 
-def _setup(element: ControlElement, model: str, options: FitOptions, src: str) -> _Setup:
+def _setup(
+    element: ControlElement, model: str, options: FitOptions, src: str, driven: bool = False
+) -> _Setup:
+    """``driven``: the fit records carry a varying input, which identifies the driver's
+    lag, so ``tau_coil`` is released from the default fixed set."""
     names = element.parameter_names
     params = {q.name: q for q in element.parameters}
     defaults = {n: v for n, v in DEFAULT_FIXED.get(model, {}).items() if n in names}
+    if driven:
+        defaults.pop("tau_coil", None)
     fixed_names = (set(defaults) - set(options.free)) | set(options.fixed)
     values = element.parameter_vector()
     for name, val in defaults.items():
@@ -1279,6 +1360,68 @@ def _rescale_shape(element: BoucWenDamper, values: np.ndarray, given: set[str]) 
                 values[names.index(name)] *= z_s ** (n0 - n)
 
 
+@dataclass(frozen=True)
+class _DrivenForm:
+    """An element's own dynamics and force law, driven by its input as a signal.
+
+    Used for records whose input varies (``MeasuredRecord.u``); it offers what
+    :class:`~workbench.actuators.mr_damper.ConstantInputForm` offers, with the input as
+    an extra argument: the states are the element's (with a coil lag, its ``i_eff``),
+    ``rho_dyn`` is the whole parameter vector (so every free parameter gets its own
+    sensitivity direction), rates and feature are :meth:`ControlElement.dynamics` and
+    :meth:`ControlElement.force`, the output is the feature itself, and the initial
+    state is :meth:`ControlElement.initial_state` at u(t_0) (a coil lag starts steady,
+    i_eff(0) = u_0; y(0) = x(0), z(0) = 0 as at constant input).
+    """
+
+    element: ControlElement
+
+    @property
+    def states(self) -> tuple[str, ...]:
+        return tuple(self.element.states)
+
+    @property
+    def dyn_names(self) -> tuple[str, ...]:
+        return tuple(self.element.parameter_names)
+
+    out_names: tuple[str, ...] = ()
+
+    def rho_dyn(self, p: Any, i: Any) -> Any:
+        return ca.vertcat(*p) if isinstance(p, list | tuple) else p
+
+    def rho_out(self, p: Any, i: Any) -> Any:
+        return ca.DM(0, 1)
+
+    def rates(self, s: Any, x: Any, v: Any, u: Any, rho: Any) -> Any:
+        return self.element.dynamics(s, u, x, v, rho)
+
+    def feature(self, s: Any, x: Any, v: Any, u: Any, rho: Any) -> Any:
+        return self.element.force(s, u, x, v, rho)
+
+    def output(self, phi: Any, x: Any, v: Any, ro: Any) -> Any:
+        return phi
+
+    def initial_state(self, x0: Any, v0: Any, u0: Any, rho: Any) -> Any:
+        return self.element.initial_state(x0, v0, u0, rho)
+
+
+def _record_input(rec: MeasuredRecord) -> np.ndarray:
+    """The input per sample: ``u``, or the constant ``current`` repeated."""
+    if rec.u is not None:
+        return np.asarray(rec.u, dtype=float)
+    return np.full(rec.t.size, float(rec.current))
+
+
+def _form_for(
+    element: ControlElement, records: Sequence[MeasuredRecord], fixed: dict[str, float] | None
+) -> Any:
+    """The driven form when any record carries its input as a signal, else the element's
+    constant-input form (exact and cheaper for records at one constant input)."""
+    if any(r.u is not None for r in records):
+        return _DrivenForm(element)
+    return element.constant_input_form(fixed=fixed)
+
+
 def simulate_force(
     element: ControlElement,
     p: np.ndarray,
@@ -1296,7 +1439,9 @@ def simulate_force(
     p
         Parameter vector (SI).
     records
-        Measured records (their stroke, velocity and current drive the model).
+        Measured records (their stroke, velocity and current drive the model; a record
+        with an input signal ``u`` drives it with u held over each sample, through the
+        element's driver dynamics such as a coil lag).
     substeps
         RK4 sub-steps per sample for each record (ignored for algebraic elements).
     threads
@@ -1310,7 +1455,7 @@ def simulate_force(
     list of numpy.ndarray
         The modelled force at every sample of each record.
     """
-    form = element.constant_input_form(fixed=fixed)
+    form = _form_for(element, records, fixed)
     theta = ca.MX.sym("theta", 0)
     pd_ = ca.DM(np.asarray(p, dtype=float))
     rho = [ca.MX(form.rho_dyn(pd_, r.current)) for r in records]
@@ -1381,9 +1526,9 @@ class _Problem:
     ) -> None:
         """Build the NLP; ``currents`` adds the stiffness bound at further currents (those
         of the validation records, whose simulation must stay resolved too)."""
-        currents = [r.current for r in records] + list(currents)
+        currents = [i for r in records for i in record_currents(r)] + list(currents)
         element = setup.element
-        form = element.constant_input_form(fixed=setup.fixed)
+        form = _form_for(element, records, setup.fixed)
         nth = len(setup.free)
         self.setup = setup
         theta = ca.MX.sym("theta", nth)
@@ -1772,6 +1917,9 @@ class RecordFit:
     t, x, v, force, model, reference
         Time (s), stroke (m), velocity (m/s), measured, modelled and reference force (N)
         over the whole record (for figures; not in JSON).
+    u
+        The record's time-varying input (SI) when it has one, else None (not in JSON;
+        ``input_range`` gives its extremes).
     """
 
     file: str
@@ -1789,6 +1937,7 @@ class RecordFit:
     force: np.ndarray = field(repr=False)
     model: np.ndarray = field(repr=False)
     reference: np.ndarray | None = field(repr=False)
+    u: np.ndarray | None = field(default=None, repr=False)
 
     def to_json(self) -> dict[str, Any]:
         """Plain-data form (no arrays)."""
@@ -1802,6 +1951,10 @@ class RecordFit:
             "samples": self.samples,
             "duration_s": self.duration_s,
             "substeps": self.substeps,
+            "input": "constant" if self.u is None else "signal",
+            "input_range": None
+            if self.u is None
+            else [float(np.min(self.u)), float(np.max(self.u))],
         }
 
 
@@ -2139,7 +2292,8 @@ def _report(result: IdentificationResult) -> str:
         rule += "---|"
     lines += ["", head, rule]
     for r in result.records:
-        row = f"| {r.file} | {r.role} | {r.current:g} | {r.nrmse:.4f} | {fmt(r.nrmse_reference)} |"
+        cur = f"{r.current:g}" if r.u is None else f"u(t): {np.min(r.u):g}–{np.max(r.u):g}"
+        row = f"| {r.file} | {r.role} | {cur} | {r.nrmse:.4f} | {fmt(r.nrmse_reference)} |"
         if same:
             row += f" {fmt(r.nrmse_reference_same_input)} |"
         lines.append(row)
@@ -2240,7 +2394,8 @@ def fit_records(
     opts = study.options
     recs = tuple(records) if records is not None else load_records(study)
     element = make_element(study.model, opts.model_options, src)
-    setup = _setup(element, study.model, opts, src)
+    driven = any(_input_varies(r) for r in recs if r.role == "fit")
+    setup = _setup(element, study.model, opts, src, driven)
     masks = [_mask(r, opts.warmup) for r in recs]
     threads = opts.threads or os.cpu_count() or 1
     fit_idx = [k for k, r in enumerate(recs) if r.role == "fit"]
@@ -2252,7 +2407,7 @@ def fit_records(
         f"{study.name}: {study.model}, {len(fit_recs)} fit and {len(recs) - len(fit_recs)} "
         f"validation records, {len(setup.free)} free parameters"
     )
-    other_currents = [r.current for r in recs if r.role != "fit"]
+    other_currents = [i for r in recs if r.role != "fit" for i in record_currents(r)]
     problem = _Problem(setup, fit_recs, fit_masks, fit_sub, opts, threads, other_currents)
     # starts
     starts: list[tuple[str, np.ndarray]] = []
@@ -2260,19 +2415,24 @@ def fit_records(
     full_hi = setup.fixed_values.copy()
     full_lo[setup.free], full_hi[setup.free] = setup.lower, setup.upper
     free_names = [setup.names[k] for k in setup.free]
-    try:
-        guess = convex_start(
-            element,
-            setup.fixed_values,
-            free_names,
-            fit_recs,
-            fit_masks,
-            fit_sub,
-            (full_lo, full_hi),
-        )
-    except (ValueError, np.linalg.LinAlgError) as exc:  # a start, not the answer
-        say(f"convex start failed: {exc}")
-        guess = None
+    guess = None
+    if any(r.u is not None for r in fit_recs):
+        # the convex start groups samples by their constant current (P(i), Q(i) per
+        # current); a time-varying, lagged current forms no such groups
+        say("convex start skipped: the input varies along the records")
+    else:
+        try:
+            guess = convex_start(
+                element,
+                setup.fixed_values,
+                free_names,
+                fit_recs,
+                fit_masks,
+                fit_sub,
+                (full_lo, full_hi),
+            )
+        except (ValueError, np.linalg.LinAlgError) as exc:  # a start, not the answer
+            say(f"convex start failed: {exc}")
     if guess is not None:
         starts.append(("convex", guess))
     starts.append(("nominal", setup.fixed_values.copy()))
@@ -2411,6 +2571,7 @@ def fit_records(
                 rec.force,
                 f_model[k],
                 f_ref[k],
+                u=rec.u,
             )
         )
     try:
@@ -2419,15 +2580,26 @@ def fit_records(
         say(f"frequency response failed: {exc}")
         fr = None
     elapsed = time.perf_counter() - t_start
-    integrator = {
-        "scheme": "RK4 sub-steps per sample, stroke and velocity interpolated linearly"
+    scheme = (
+        "RK4 sub-steps per sample, stroke and velocity interpolated linearly"
         if element.states
-        else "algebraic (no state)",
+        else "algebraic (no state)"
+    )
+    if any(r.u is not None for r in recs):
+        scheme += (
+            "; input u held over each sample (zero-order hold: u_k over [t_k, t_k+1)) and "
+            "fed through the element's driver dynamics"
+        )
+
+    def kappa_of(rec: MeasuredRecord) -> float | None:
+        vals = [_kappa_bound(element, i, opts, setup.fixed_values) for i in record_currents(rec)]
+        return max((v for v in vals if v is not None), default=None)
+
+    integrator = {
+        "scheme": scheme,
         "substeps": {rec.file: m for rec, m in zip(recs, substeps_all, strict=True)},
         "kappa_margin": opts.kappa_margin,
-        "kappa_bound_1_m": {
-            rec.file: _kappa_bound(element, rec.current, opts, setup.fixed_values) for rec in recs
-        },
+        "kappa_bound_1_m": {rec.file: kappa_of(rec) for rec in recs},
         "stability_factor": opts.stability_factor,
         "max_substep_s": opts.max_substep,
         "step_halving_max_change": halving,

@@ -1,0 +1,258 @@
+"""Tests of record-based identification with a time-varying input (issue 7, part 1):
+records that carry their command input as a signal drive the element through its
+driver dynamics (the modified Bouc–Wen damper's first-order coil lag), whose time
+constant is fitted with the rest.
+
+The synthetic records come from an independent implementation of SCIENCE.md §5 (the
+modified Bouc–Wen equations typed again below in NumPy, integrated by SciPy's LSODA at
+tight tolerances, piece by piece between the input's switching instants), not from the
+simulator under test.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from workbench.actuators.mr_damper import AlgebraicDamper, BoucWenDamper
+from workbench.identify.records import (
+    FitOptions,
+    MeasuredRecord,
+    RecordSpec,
+    RecordStudy,
+    fit_records,
+    nrmse,
+    record_substeps,
+    simulate_force,
+)
+
+FS = 1000.0  # sampling rate (Hz)
+TAU = 0.015  # true coil lag (s)
+NOISE = 5.0  # load-cell noise (N, standard deviation)
+
+
+def _stroke(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A measured-like stroke: two sines of a few Hz and mm (m, m/s)."""
+    a1, f1, a2, f2, ph = 4e-3, 2.0, 1.5e-3, 5.3, 0.7
+    x = a1 * np.sin(2 * np.pi * f1 * t) + a2 * np.sin(2 * np.pi * f2 * t + ph)
+    v = (
+        2
+        * np.pi
+        * (a1 * f1 * np.cos(2 * np.pi * f1 * t) + a2 * f2 * np.cos(2 * np.pi * f2 * t + ph))
+    )
+    return x, v
+
+
+def _on_off(n: int, seed: int) -> np.ndarray:
+    """A random on/off current (0 / 1 A) switching at random sample instants, dwell
+    times exponential with mean 0.12 s and at least 0.03 s."""
+    rng = np.random.default_rng(seed)
+    u = np.zeros(n)
+    k, level = 0, float(rng.integers(0, 2))
+    while k < n:
+        dwell = int(FS * max(0.03, rng.exponential(0.12)))
+        u[k : k + dwell] = level
+        k += dwell
+        level = 1.0 - level
+    return u
+
+
+def _reference_force(p: dict[str, float], t: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Modified Bouc–Wen with coil lag (SCIENCE.md §5), independent of the workbench.
+
+    States y, z, i_eff from y(0) = x(0), z(0) = 0, i_eff(0) = u(0); the current held at
+    u_k over [t_k, t_k+1); F = c1 ẏ + k1 (x − x0). γ = β, published law forms.
+    """
+
+    def laws(i: float) -> tuple[float, float, float, float]:
+        alpha = p["alpha_0"] + p["alpha_1"] * i + p["alpha_2"] * i**2
+        beta = p["beta_0"] * np.exp(p["beta_1"] * i)
+        c0 = p["c0_0"] + p["c0_1"] * i
+        c1 = p["c1_0"] + p["c1_1"] * i
+        return alpha, beta, c0, c1
+
+    def ydot(s: np.ndarray, x: float, v: float) -> tuple[float, float]:
+        alpha, _, c0, c1 = laws(s[2])
+        return (alpha * s[1] + p["k0"] * (x - s[0]) + c0 * v) / (c0 + c1), c1
+
+    def rhs(tk: float, s: np.ndarray, level: float) -> list[float]:
+        x, v = _stroke(np.array([tk]))
+        x, v = float(x[0]), float(v[0])
+        _, beta, _, _ = laws(s[2])
+        yd, _ = ydot(s, x, v)
+        vr = v - yd
+        az = abs(s[1])
+        zd = -beta * abs(vr) * s[1] * az - beta * vr * az**2 + p["A"] * vr  # n = 2, γ = β
+        return [yd, zd, (level - s[2]) / p["tau_coil"]]
+
+    x, v = _stroke(t)
+    state = np.array([x[0], 0.0, u[0]])
+    states = np.empty((t.size, 3))
+    states[0] = state
+    edges = np.concatenate([[0], np.nonzero(np.diff(u))[0] + 1, [t.size - 1]])
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        if b <= a:
+            continue
+        sol = solve_ivp(
+            rhs,
+            (t[a], t[b]),
+            state,
+            method="LSODA",
+            t_eval=t[a : b + 1],
+            args=(u[a],),
+            rtol=1e-9,
+            atol=[1e-12, 1e-12, 1e-10],
+        )
+        assert sol.success
+        states[a : b + 1] = sol.y.T
+        state = sol.y[:, -1]
+    force = np.empty(t.size)
+    for k in range(t.size):
+        yd, c1 = ydot(states[k], x[k], v[k])
+        force[k] = c1 * yd + p["k1"] * (x[k] - p["x0"])
+    return force
+
+
+def _study(records: list[MeasuredRecord], options: FitOptions) -> RecordStudy:
+    return RecordStudy(
+        path=Path("synthetic_input.toml"),
+        name="synthetic_input",
+        model="bouc_wen_modified",
+        data_root=Path("."),
+        columns=("t", "x", "v", "F"),
+        units={"t": "s", "x": "m", "v": "m/s", "F": "N"},
+        records=tuple(RecordSpec(r.file, r.current, r.role) for r in records),
+        options=options,
+    )
+
+
+@pytest.fixture(scope="module")
+def lagged_records():
+    """3 s along the stroke at a random on/off current: the first 2 s to fit, the last
+    1 s to validate, each as its own record."""
+    el = BoucWenDamper(coil_lag=True)
+    truth = dict(zip(el.parameter_names, el.parameter_vector(), strict=True))
+    truth["k0"] = 0.0  # as the fits hold it
+    truth["tau_coil"] = TAU
+    t = np.arange(int(3 * FS)) / FS
+    u = _on_off(t.size, seed=7)
+    clean = _reference_force(truth, t, u)
+    noisy = clean + NOISE * np.random.default_rng(8).standard_normal(t.size)
+    x, v = _stroke(t)
+    split = int(2 * FS)
+    recs, floors = [], {}
+    for role, sl in (("fit", slice(0, split)), ("validate", slice(split, None))):
+        name = f"{role}.txt"
+        recs.append(
+            MeasuredRecord(
+                name,
+                role,
+                0.5,
+                Path(name),
+                t[sl] - t[sl][0],
+                x[sl],
+                v[sl],
+                noisy[sl],
+                u=u[sl],
+            )
+        )
+        floors[role] = (clean[sl], noisy[sl])
+    return el, truth, recs, floors
+
+
+def test_constant_signal_gives_the_constant_current_force(lagged_records):
+    # a record whose input signal is constant: the driven path (element dynamics with a
+    # steady coil lag) gives the force of the established constant-current path
+    el, truth, recs, _ = lagged_records
+    plain = BoucWenDamper()
+    p_plain = plain.parameter_vector({k: v for k, v in truth.items() if k != "tau_coil"})
+    rec = recs[0]
+    const = MeasuredRecord(rec.file, "fit", 0.5, rec.path, rec.t, rec.x, rec.v, rec.force)
+    signal = MeasuredRecord(
+        rec.file, "fit", 0.5, rec.path, rec.t, rec.x, rec.v, rec.force, u=np.full(rec.t.size, 0.5)
+    )
+    m = record_substeps(plain, const)
+    f_const = simulate_force(plain, p_plain, [const], [m])[0]
+    f_signal = simulate_force(el, el.parameter_vector(truth), [signal], [m])[0]
+    assert np.max(np.abs(f_signal - f_const)) < 1e-6 * np.max(np.abs(f_const))
+
+
+def test_simulation_matches_the_independent_integration(lagged_records):
+    # the driven simulation (RK4 sub-steps, input held per sample) against LSODA on the
+    # same equations, both from y = x, z = 0, i_eff = u_0 at the first sample. What is
+    # left (max 0.31 N, rms 0.07 N, the same with 2x and 4x the sub-steps) comes from
+    # the stroke and velocity interpolated linearly between samples, as in every fit
+    # of sampled records: far below the noise
+    el, truth, recs, floors = lagged_records
+    p = el.parameter_vector(truth)
+    rec = recs[0]
+    force = simulate_force(el, p, [rec], [record_substeps(el, rec)])[0]
+    err = force - floors["fit"][0]
+    assert np.max(np.abs(err)) < 0.1 * NOISE
+    assert np.sqrt(np.mean(err**2)) < 0.02 * NOISE
+
+
+def test_algebraic_law_sees_the_input_of_each_sample():
+    # no state: the force at sample k is the law at u_k exactly (independent NumPy law)
+    el = AlgebraicDamper()
+    p = el.parameter_vector()
+    par = dict(zip(el.parameter_names, p, strict=True))
+    t = np.arange(400) / FS
+    x, v = _stroke(t)
+    u = _on_off(t.size, seed=3)
+    rec = MeasuredRecord("a", "fit", 0.0, Path("a"), t, x, v, np.ones(t.size), u=u)
+    f = simulate_force(el, p, [rec], [0])[0]
+    c = par["c_0"] + par["c_1"] * u
+    alpha = par["alpha_0"] + par["alpha_1"] * u
+    law = c * v + par["k"] * x + par["f0"] + alpha * np.tanh(par["beta"] * v + par["delta"] * x)
+    assert f == pytest.approx(law, rel=1e-12, abs=1e-9)
+
+
+def test_coil_lag_and_laws_recovered_from_an_on_off_input(lagged_records):
+    el, truth, recs, floors = lagged_records
+    free = ("tau_coil", "alpha_0", "alpha_1", "c1_0")
+    fixed = {n: v for n, v in truth.items() if n not in free}
+    start = {
+        "tau_coil": 0.006,
+        "alpha_0": 0.8 * truth["alpha_0"],
+        "alpha_1": 1.25 * truth["alpha_1"],
+        "c1_0": 1.3 * truth["c1_0"],
+    }
+    options = FitOptions(
+        starts=1,
+        warmup=0.1,  # each record restarts at z = 0, i_eff = u_0: its first 0.1 s is left out
+        fixed=fixed,
+        start=start,
+        bounds={"tau_coil": (1e-3, 0.1)},
+        model_options={"coil_lag": True},
+        reference=False,
+        threads=2,
+    )
+    result = fit_records(_study(recs, options), recs, progress=lambda m: None)
+    assert result.converged, result.status
+    assert set(result.fixed) == set(fixed)
+    for name in free:
+        se = result.standard_errors[name]
+        assert se is not None and 0 < se < 0.05 * abs(truth[name]), (name, se)
+        assert abs(result.parameters[name] - truth[name]) < 3 * se, (
+            name,
+            result.parameters[name],
+            truth[name],
+            se,
+        )
+    # the lag is resolved: τ within a few per cent
+    assert result.parameters["tau_coil"] == pytest.approx(TAU, rel=0.05)
+    # on the part it was not fitted on, the error is the noise's
+    by_role = {r.role: r for r in result.records}
+    for role, rec in by_role.items():
+        clean, noisy = floors[role]
+        mask = rec.t >= 0.1 - 1e-12
+        floor = nrmse(clean[mask], noisy[mask])
+        assert rec.nrmse == pytest.approx(floor, rel=0.01), (role, rec.nrmse, floor)
+    js = result.to_json()
+    assert js["records"][1]["input"] == "signal"
+    assert js["records"][1]["input_range"] == [0.0, 1.0]
+    assert "zero-order hold" in js["integrator"]["scheme"]

@@ -302,6 +302,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
     data_root = Path(args.data_root) if args.data_root else None
     result = identify_study(study, data_root=data_root, out=out, progress=log.info)
     log.info("wrote the fit to %s", out)
+    from workbench.identify.apparent_mass import ApparentMassResult
+
+    if isinstance(result, ApparentMassResult):
+        return _identify_body(args, study, out, result)
     if args.install:
         if not result.converged:
             raise InputError("--install refused: the fit did not converge", str(study))
@@ -319,6 +323,38 @@ def cmd_identify(args: argparse.Namespace) -> int:
         else:
             for rec in js["records"]:
                 print(f"  {rec['file']:<28} {rec['role']:<9} NRMSE {rec['nrmse']:.4f}")
+        print(f"results: {out}")
+    if not result.converged:
+        log.error("the fit did not converge (status %s); partial result written", result.status)
+        return 1
+    return 0
+
+
+def _identify_body(args: argparse.Namespace, study: Path, out: Path, result: Any) -> int:
+    """The end of ``identify`` for a body fitted to an apparent-mass curve."""
+    from workbench.identify.apparent_mass import install_body
+
+    if args.install:
+        if not result.converged:
+            raise InputError("--install refused: the fit did not converge", str(study))
+        if not result.identifiable:
+            raise InputError(
+                "--install refused: the curve does not determine every free parameter "
+                f"(undetermined: {result.null_direction}); fix the total mass "
+                "(static_mass, fix_total_mass) or free fewer parameters",
+                str(study),
+            )
+        target = install_body(result, REPO / "data" / "bodies")
+        log.info("installed the body as %s (a design names it in [body] preset_file)", target)
+    if args.json:
+        _print_json(result.to_json())
+    else:
+        st = result.study
+        print(f"{study.stem}: body {st.body_source} fitted to {st.curve}, status {result.status}")
+        for p in result.parameters:
+            if p.free:
+                print(f"  {p.name:<4} {p.value:>12.5g} +- {p.standard_error:<10.3g} {p.unit}")
+        print(f"  NRMSE magnitude {result.nrmse_magnitude:.4f}, phase {result.nrmse_phase:.4f}")
         print(f"results: {out}")
     if not result.converged:
         log.error("the fit did not converge (status %s); partial result written", result.status)
@@ -409,7 +445,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--install",
         action="store_true",
-        help="also copy the fitted parameters into data/actuators/, where designs read them",
+        help="also copy the fitted parameters into data/actuators/ (a body fit: "
+        "data/bodies/), where designs read them",
     )
     p.set_defaults(func=cmd_identify)
     return parser

@@ -6,8 +6,11 @@ force maps (static force against input and stroke; :mod:`workbench.identify.forc
 A model-choice study (``models`` or ``[[candidates]]``) fits several candidate models to
 the same records and tabulates NRMSE, parameter count, AIC and BIC
 (:mod:`workbench.identify.model_choice`).
+A third fits a body model, not a control element, to an apparent-mass or
+transmissibility curve (:mod:`workbench.identify.apparent_mass`).
 :func:`identify_study` reads a study file and dispatches on its shape: a study with
-``[[records]]`` is record-based, any other goes to the force-map fit.
+``[apparent_mass]`` is a body fit, one with ``[[records]]`` is record-based, any other
+goes to the force-map fit.
 """
 
 from __future__ import annotations
@@ -50,9 +53,9 @@ def identify_study(
 
     Returns
     -------
-    IdentificationResult or the force-map fit's result
-        A record-based result carries ``status`` and ``converged``; a fit that did not
-        converge is returned (and written), not raised.
+    IdentificationResult, ApparentMassResult or the force-map fit's result
+        Each carries ``status`` and ``converged``; a fit that did not converge is
+        returned (and written), not raised.
     """
     path = Path(path)
     if not path.is_file():
@@ -71,6 +74,13 @@ def identify_study(
         choice.write(out_dir)
         say(f"results written to {out_dir}")
         return choice
+    if "apparent_mass" in spec:  # a body model from a frequency-response curve
+        from workbench.identify import apparent_mass
+
+        body_fit = apparent_mass.run_study(path, data_root=data_root, progress=say)
+        body_fit.write(out_dir)
+        say(f"results written to {out_dir}")
+        return body_fit
     if "records" in spec:
         result = _records.run_study(path, data_root=data_root, progress=say)
         result.write(out_dir)

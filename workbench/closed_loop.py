@@ -38,7 +38,7 @@ from workbench import metrics
 from workbench.actuators.base import force_on_mass
 from workbench.controller import ControlStrategy, PrimaryController, VelocitySensor
 from workbench.errors import InputError
-from workbench.plant import Plant
+from workbench.plant import MATRICES, Plant, SymbolicPlant
 from workbench.weighting import apply_weighting, discretize
 
 __all__ = ["EndStops", "ClosedLoop", "Simulation", "rk4_step", "have_compiler"]
@@ -274,6 +274,13 @@ class ClosedLoop:
     compiled
         Compile the simulation loop to C (CasADi JIT); ``None`` does so when a C
         compiler is on the PATH.
+    parametric
+        The plant as expressions of its parameter vector p (:func:`workbench.plant.
+        symbolic_plant`, the same body topology as ``plant``), or ``None``. With it the
+        loop also has a step with p as a symbolic input (:meth:`parametric_step`), so
+        one function serves several occupants (scenarios) and is evaluated for all of
+        them by one CasADi ``map``; ``plant`` stays the reference for the substeps and
+        the nominal step.
     """
 
     def __init__(
@@ -287,6 +294,7 @@ class ClosedLoop:
         strategy: ControlStrategy | None = None,
         sensor: VelocitySensor | None = None,
         compiled: bool | None = None,
+        parametric: SymbolicPlant | None = None,
     ) -> None:
         if not (math.isfinite(fs) and fs > 0):
             raise InputError(f"sample rate {fs} Hz must be positive")
@@ -304,8 +312,19 @@ class ClosedLoop:
         self.substeps = substeps if substeps is not None else self.default_substeps()
         if self.substeps < 1:
             raise InputError(f"substeps must be at least 1, not {self.substeps}")
+        self.parametric = parametric
+        if parametric is not None:
+            for name in MATRICES:
+                shape = getattr(plant, name).shape
+                if parametric.matrices[name].shape != shape:
+                    raise InputError(
+                        f"parametric plant: matrix {name} is {parametric.matrices[name].shape}, "
+                        f"the plant's is {shape} (another body topology)"
+                    )
         self._step = self._build_step()
+        self._pstep = self._build_step(parametric=True) if parametric is not None else None
         self._sims: dict[int, ca.Function] = {}
+        self._psims: dict[int, ca.Function] = {}
 
     # -- sizes ----------------------------------------------------------------------------
     @property
@@ -332,6 +351,11 @@ class ClosedLoop:
     def n_state(self) -> int:
         """Size of the whole step state (continuous and weighting filter)."""
         return self.n_continuous + self.filter.A.shape[0]
+
+    @property
+    def n_parameters(self) -> int:
+        """Length of the plant parameter vector p of :meth:`parametric_step` (0 without)."""
+        return 0 if self.parametric is None else int(self.parametric.p.numel())
 
     @property
     def output_names(self) -> tuple[str, ...]:
@@ -409,6 +433,13 @@ class ClosedLoop:
         nx, ne = self.plant.nx, self.n_element
         return xc[:nx], xc[nx : nx + ne], xc[nx + ne :]
 
+    def _matrices(self, p: ca.SX | None = None) -> dict[str, ca.DM | ca.SX]:
+        """The plant matrices: numeric constants, or SX expressions of the parameters p."""
+        if p is None:
+            return {name: ca.DM(getattr(self.plant, name)) for name in MATRICES}
+        mats = self.parametric.function(p)
+        return dict(zip(MATRICES, mats, strict=True))
+
     def _forces(self, xc: ca.SX, w: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
         """Force on mass 1 (N) and the element-state derivative, for held input ``u``."""
         x, s, _ = self._split(xc)
@@ -424,15 +455,16 @@ class ClosedLoop:
             ds = el.dynamics(s, u, d, v, p)
         return fa, ds
 
-    def _rhs(self, xc: ca.SX, w: ca.SX, u: ca.SX) -> ca.SX:
-        P = self.plant
+    def _rhs(self, xc: ca.SX, w: ca.SX, u: ca.SX, M: dict | None = None) -> ca.SX:
+        M = M if M is not None else self._matrices()
         x, _, xi = self._split(xc)
         fa, ds = self._forces(xc, w, u)
-        dx = ca.DM(P.A) @ x + ca.DM(P.Bs) @ w + ca.DM(P.Ba) @ fa  # eq. (4.3)
+        dx = M["A"] @ x + M["Bs"] @ w + M["Ba"] @ fa  # eq. (4.3)
         return ca.vertcat(dx, ds, self.sensor.dynamics(xi, x[1]))
 
-    def _build_step(self) -> ca.Function:
-        P = self.plant
+    def _build_step(self, parametric: bool = False) -> ca.Function:
+        p = ca.SX.sym("p", self.n_parameters) if parametric else None
+        M = self._matrices(p)
         xc = ca.SX.sym("xc", self.n_continuous)
         xf = ca.SX.sym("xf", self.filter.A.shape[0])
         w0 = ca.SX.sym("w0", 2)
@@ -447,19 +479,62 @@ class ClosedLoop:
         else:
             u = ca.SX.zeros(0, 1)
         fa, _ = self._forces(xc, w0, u)
-        acc = (ca.DM(P.C1[0:1]) @ x + ca.DM(P.D1s[0:1]) @ w0 + ca.DM(P.D1a[0:1]) @ fa)[0]  # (4.7)
+        acc = (M["C1"][0, :] @ x + M["D1s"][0, :] @ w0 + M["D1a"][0, :] @ fa)[0]  # (4.7)
         Fd = self.filter
         aw = (ca.DM(Fd.C) @ xf + ca.DM(Fd.D) * acc)[0]
         xf_next = ca.DM(Fd.A) @ xf + ca.DM(Fd.B) * acc
-        xc_next = rk4_step(lambda z, w: self._rhs(z, w, u), xc, w0, w1, self.h, self.substeps)
+        xc_next = rk4_step(lambda z, w: self._rhs(z, w, u, M), xc, w0, w1, self.h, self.substeps)
         out = ca.vertcat(acc, d, x[1], fa, aw, fa_des, u)
+        ins, names = [ca.vertcat(xc, xf), w0, w1, k], ["state", "w0", "w1", "k"]
+        if parametric:
+            ins, names = [*ins, p], [*names, "p"]
         return ca.Function(
-            "closed_loop_step",
-            [ca.vertcat(xc, xf), w0, w1, k],
+            "closed_loop_pstep" if parametric else "closed_loop_step",
+            ins,
             [ca.vertcat(xc_next, xf_next), out],
-            ["state", "w0", "w1", "k"],
+            names,
             ["next", "out"],
         )
+
+    def with_parametric(self, parametric: SymbolicPlant, substeps: int | None = None) -> ClosedLoop:
+        """The same loop with a parametric plant (see the ``parametric`` parameter).
+
+        Parameters
+        ----------
+        parametric
+            The plant as expressions of its parameter vector (same body topology).
+        substeps
+            RK4 steps per sample (default: this loop's), e.g. the most that any of the
+            scenarios it will serve needs.
+        """
+        return ClosedLoop(
+            self.plant,
+            self.fs,
+            self.weighting,
+            end_stops=self.end_stops,
+            substeps=self.substeps if substeps is None else substeps,
+            system=self.system,
+            strategy=self.strategy,
+            sensor=self.sensor,
+            compiled=self.compiled,
+            parametric=parametric,
+        )
+
+    def parametric_step(self) -> ca.Function:
+        """The step with the plant parameters as an input: ``(state, w0, w1, k, p) -> (next, out)``.
+
+        The same step as the nominal one (rows :attr:`output_names`), with the plant
+        matrices the expressions of p of the ``parametric`` plant; at the parameters of
+        ``plant`` it gives the nominal step's numbers.
+
+        Raises
+        ------
+        InputError
+            If the loop was built without ``parametric``.
+        """
+        if self._pstep is None:
+            raise InputError("this closed loop has no parametric plant (give parametric=...)")
+        return self._pstep
 
     def simulator(self, n_samples: int) -> ca.Function:
         """The step repeated over a record: ``sim(x0, W, k) -> (states, out)`` (cached).
@@ -484,7 +559,7 @@ class ClosedLoop:
             )
         return self._sims[n_samples]
 
-    def sensitivity_simulator(self, n_samples: int) -> ca.Function:
+    def sensitivity_simulator(self, n_samples: int, parametric: bool = False) -> ca.Function:
         """Simulation with forward sensitivities to the gains, in one pass (cached).
 
         ``sens(x0, W, k) -> out`` with rows q1 − qs, the weighted q̈1, and their
@@ -494,33 +569,45 @@ class ClosedLoop:
         first derivatives at about three times the cost of one simulation. The function
         is not compiled here: callers compose it with their reductions and compile the
         whole (the rows are large; a reduction to a few numbers avoids moving them).
+
+        Parameters
+        ----------
+        n_samples
+            Samples of the record.
+        parametric
+            Build it from :meth:`parametric_step`: ``sens(x0, W, k, p) -> out``, with the
+            plant parameters p (constant over the record) a fifth input.
         """
+        cache = self._psims if parametric else self._sims
         key = -n_samples
-        if key not in self._sims:
+        if key not in cache:
+            base = self.parametric_step() if parametric else self._step
             nst = self.n_state
             x = ca.SX.sym("state", nst)
             S = ca.SX.sym("S", nst, 2)
             w0 = ca.SX.sym("w0", 2)
             w1 = ca.SX.sym("w1", 2)
             k = ca.SX.sym("k", 2)
-            xn, out = self._step(x, w0, w1, k)
+            p = [ca.SX.sym("p", self.n_parameters)] if parametric else []
+            xn, out = base(x, w0, w1, k, *p)
             sel = ca.vertcat(out[1], out[4])  # deflection, weighted seat acceleration
             Sn = ca.jacobian(xn, x) @ S + ca.jacobian(xn, k)
             dsel = ca.jacobian(sel, x) @ S + ca.jacobian(sel, k)
             step = ca.Function(
                 "sens_step",
-                [ca.vertcat(x, ca.vec(S)), w0, w1, k],
+                [ca.vertcat(x, ca.vec(S)), w0, w1, k, *p],
                 [ca.vertcat(xn, ca.vec(Sn)), ca.vertcat(sel, dsel[:, 0], dsel[:, 1])],
             )
             acc = step.mapaccum("sens", n_samples, [0], [0])
             X = ca.MX.sym("state", nst * 3)
             W = ca.MX.sym("W", 2, n_samples + 1)
             kk = ca.MX.sym("k", 2)
-            _, rows = acc(X, W[:, :n_samples], W[:, 1:], ca.repmat(kk, 1, n_samples))
-            self._sims[key] = ca.Function(
-                "closed_loop_sens", [X, W, kk], [rows], ["state", "W", "k"], ["out"]
-            )
-        return self._sims[key]
+            pp = [ca.MX.sym("p", self.n_parameters)] if parametric else []
+            reps = [ca.repmat(v, 1, n_samples) for v in (kk, *pp)]
+            _, rows = acc(X, W[:, :n_samples], W[:, 1:], *reps)
+            names = ["state", "W", "k"] + (["p"] if parametric else [])
+            cache[key] = ca.Function("closed_loop_sens", [X, W, kk, *pp], [rows], names, ["out"])
+        return cache[key]
 
     # -- simulation ----------------------------------------------------------------------
     def simulate(

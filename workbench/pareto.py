@@ -51,6 +51,7 @@ import casadi as ca
 import numpy as np
 import pandas as pd
 
+from workbench.callbacks import CachedCallback
 from workbench.closed_loop import JIT_OPTIONS, ClosedLoop, Simulation
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation, GainEvaluator
@@ -392,8 +393,32 @@ class ParetoProblem:
         k = np.asarray(k, dtype=float)
         return (np.arcsinh(k / self.gain_scale) - self.a) / (self.b - self.a)
 
-    def _mx_gains(self, xi: ca.MX) -> ca.MX:
+    def gains_expr(self, xi: ca.MX) -> ca.MX:
+        """The gains (N/m, N s/m) as a CasADi expression of the scaled variables ξ."""
         return ca.DM(self.gain_scale) * ca.sinh(ca.DM(self.a) + ca.DM(self.b - self.a) * xi)
+
+    _mx_gains = gains_expr
+
+    @property
+    def shooting(self) -> CachedCallback | None:
+        """[TFE, KS travel (m)](ξ) with its Jacobian, as the NLP calls it (single shooting).
+
+        ``None`` for the multiple-shooting transcription.
+        """
+        return self._shooting
+
+    def metrics(self, xi: np.ndarray) -> tuple[float, float]:
+        """The NLP's TFE and KS travel (m) at ξ (single shooting; cached by ξ).
+
+        Raises
+        ------
+        InputError
+            For the multiple-shooting transcription (no single simulation of ξ).
+        """
+        if self._shooting is None:
+            raise InputError("ParetoProblem.metrics needs the single-shooting transcription")
+        tfe, ks = self._shooting.output(np.asarray(xi, dtype=float))
+        return float(tfe), float(ks)
 
     def _metrics_expr(self, out: ca.MX) -> tuple[ca.MX, ca.MX]:
         """TFE and the KS travel (relative to ε-scale L) from the simulator output."""
@@ -415,8 +440,9 @@ class ParetoProblem:
         mode = ca.MX.sym("mode")  # 1: minimise travel (anchor No. 1); 0: TFE s.t. travel <= eps
         k = self._mx_gains(xi)
         x0 = self.nlp_loop.initial_state()
+        self._shooting: CachedCallback | None = None
         if s.transcription == "single_shooting":
-            self._shooting = _ShootingMetrics(self._single_shooting_function())
+            self._shooting = CachedCallback(self.shooting_function(), 2, 2, "shooting")
             tfe_ks = self._shooting(xi)
             tfe, ks = tfe_ks[0], tfe_ks[1]
             w = xi
@@ -451,18 +477,34 @@ class ParetoProblem:
         self.lbg = [*lbg_extra, -np.inf, -np.inf]
         self.ubg = [*ubg_extra, 0.0, 0.0]
 
-    def _single_shooting_function(self) -> ca.Function:
+    def shooting_function(self, loop: ClosedLoop | None = None) -> ca.Function:
         """ξ -> ([TFE, KS], their Jacobian): one simulation with forward sensitivities.
 
         The reduction of the per-sample rows to TFE and the KS travel and their
         derivatives happens inside the same (compiled) function.
+
+        Parameters
+        ----------
+        loop
+            The closed loop to simulate (default: the NLP's loop). A loop with a
+            parametric plant (:class:`workbench.closed_loop.ClosedLoop` ``parametric``)
+            gives ``(ξ, p) -> ([TFE, KS], J)`` with the plant parameters p an input,
+            e.g. to ``map`` it over occupant scenarios; the record, the transient and
+            the TFE's reference (the weighted base motion) are this problem's.
+
+        Returns
+        -------
+        casadi.Function
+            Outputs [TFE, KS travel (m)] and their 2 × 2 Jacobian by ξ.
         """
-        loop = self.nlp_loop
-        sens = loop.sensitivity_simulator(self.n)
+        loop = loop or self.nlp_loop
+        parametric = loop.parametric is not None
+        sens = loop.sensitivity_simulator(self.n, parametric=parametric)
         xi = ca.MX.sym("xi", 2)
-        k = self._mx_gains(xi)
+        k = self.gains_expr(xi)
         x0 = np.concatenate([loop.initial_state(), np.zeros(2 * loop.n_state)])
-        rows = sens(ca.DM(x0), ca.DM(self.W), k)[:, self.i0 :]
+        p = [ca.MX.sym("p", loop.n_parameters)] if parametric else []
+        rows = sens(ca.DM(x0), ca.DM(self.W), k, *p)[:, self.i0 :]
         d, aw = rows[0, :], rows[1, :]
         dd = ca.vertcat(rows[2, :], rows[4, :])  # ∂d/∂k1, ∂d/∂k2
         daw = ca.vertcat(rows[3, :], rows[5, :])
@@ -481,7 +523,7 @@ class ParetoProblem:
         )
         J = ca.vertcat(dtfe.T, dks.T) @ ca.diag(dk)  # chain rule to ξ
         opts = JIT_OPTIONS if loop.compiled else {}
-        return ca.Function("shooting_metrics", [xi], [ca.vertcat(tfe, ks), J], opts)
+        return ca.Function("shooting_metrics", [xi, *p], [ca.vertcat(tfe, ks), J], opts)
 
     def _multiple_shooting(self, xi, k, x0):
         s = self.settings
@@ -559,6 +601,28 @@ class ParetoProblem:
         return self.evaluator.simulate(k1, k2)
 
     # -- the front ------------------------------------------------------------------------
+    def solve_point(
+        self, eps: float, starts: list[np.ndarray], least_travel: bool = False
+    ) -> tuple[tuple[GainEvaluation, int] | None, int]:
+        """One point of the front: the best exact answer over ``starts`` (see ``_point``).
+
+        Parameters
+        ----------
+        eps
+            The travel bound ε, m.
+        starts
+            Scaled starting gains ξ.
+        least_travel
+            Solve anchor No. 1 (least travel) instead.
+
+        Returns
+        -------
+        answer, iterations
+            ``(evaluation, iterations)`` of the best answer, or ``None`` when no start
+            met ε; and the Ipopt iterations over all starts.
+        """
+        return self._point(eps, starts, least_travel)
+
     def _point(self, eps: float, starts: list[np.ndarray], least_travel: bool = False):
         """Best exact answer over the starts, with the outer ε correction.
 
@@ -755,75 +819,6 @@ class ParetoProblem:
             evaluations=self.evaluations,
             seconds=time.perf_counter() - t_start,
         )
-
-
-class _ShootingMetrics(ca.Callback):
-    """[TFE, KS](ξ) for Ipopt, with the Jacobian from the same pass (cached by ξ).
-
-    Ipopt asks for the objective, the constraints, the gradient and the Jacobian at
-    the same point one after another; one simulation with forward sensitivities serves
-    all four.
-    """
-
-    def __init__(self, fn: ca.Function) -> None:
-        ca.Callback.__init__(self)
-        self.fn = fn
-        self._x: np.ndarray | None = None
-        self._val = self._jac = None
-        self._jac_cb: _ShootingJacobian | None = None
-        self.construct("shooting", {"enable_fd": False})
-
-    def get_n_in(self) -> int:  # noqa: D102 - CasADi callback protocol
-        return 1
-
-    def get_n_out(self) -> int:  # noqa: D102
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:  # noqa: D102
-        return ca.Sparsity.dense(2, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:  # noqa: D102
-        return ca.Sparsity.dense(2, 1)
-
-    def values(self, x: np.ndarray) -> tuple[ca.DM, ca.DM]:
-        """Metrics and Jacobian at ξ = ``x`` (one simulation per new point)."""
-        x = np.asarray(x, dtype=float).ravel()
-        if self._x is None or not np.array_equal(x, self._x):
-            self._val, self._jac = self.fn(x)
-            self._x = x.copy()
-        return self._val, self._jac
-
-    def eval(self, arg):  # noqa: D102
-        return [self.values(np.asarray(arg[0]))[0]]
-
-    def has_jacobian(self) -> bool:  # noqa: D102
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):  # noqa: D102
-        self._jac_cb = _ShootingJacobian(self, name)
-        return self._jac_cb
-
-
-class _ShootingJacobian(ca.Callback):
-    def __init__(self, parent: _ShootingMetrics, name: str) -> None:
-        ca.Callback.__init__(self)
-        self.parent = parent
-        self.construct(name, {"enable_fd": False})
-
-    def get_n_in(self) -> int:
-        return 2
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(2, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(2, 2)
-
-    def eval(self, arg):
-        return [self.parent.values(np.asarray(arg[0]))[1]]
 
 
 def _flag_dominated(points: list[FrontPoint]) -> list[FrontPoint]:

@@ -28,7 +28,14 @@ import numpy as np
 from workbench.body import BodyModel
 from workbench.errors import InputError
 
-__all__ = ["Plant", "SymbolicPlant", "symbolic_plant", "build_plant", "parameter_symbols"]
+__all__ = [
+    "Plant",
+    "SymbolicPlant",
+    "symbolic_plant",
+    "build_plant",
+    "parameter_symbols",
+    "parameter_vector",
+]
 
 Anchors = Literal["inertial", "cab"]
 MATRICES = ("A", "Bs", "Ba", "C1", "D1s", "D1a", "C2", "D2s", "D2a")
@@ -37,6 +44,25 @@ MATRICES = ("A", "Bs", "Ba", "C1", "D1s", "D1a", "C2", "D2s", "D2a")
 def parameter_symbols(body: BodyModel) -> list[str]:
     """Names of the plant parameters in vector order: masses, links, then ``cs, ds``."""
     return [*body.parameters(), "cs", "ds"]
+
+
+def parameter_vector(body: BodyModel, cs: float, ds: float) -> np.ndarray:
+    """The plant parameters of a body on a suspension, in :func:`parameter_symbols` order.
+
+    Parameters
+    ----------
+    body
+        The body model (masses kg, links N/m and N s/m).
+    cs, ds
+        Suspension stiffness (N/m) and damping (N s/m).
+
+    Returns
+    -------
+    numpy.ndarray
+        The vector p of :func:`symbolic_plant` (SI units).
+    """
+    values = body.parameters() | {"cs": float(cs), "ds": float(ds)}
+    return np.array([values[k] for k in parameter_symbols(body)], dtype=float)
 
 
 @dataclass(frozen=True)
@@ -200,8 +226,7 @@ def build_plant(body: BodyModel, cs: float, ds: float, anchors: Anchors = "inert
         if not (np.isfinite(value) and value >= 0):
             raise InputError(f"suspension {name} = {value} must be finite and non-negative")
     sp = symbolic_plant(body, anchors)
-    values = body.parameters() | {"cs": float(cs), "ds": float(ds)}
-    out = sp.function(np.array([values[k] for k in sp.names]))
+    out = sp.function(parameter_vector(body, cs, ds))
     mats = {k: np.array(v, dtype=float) for k, v in zip(MATRICES, out, strict=True)}
     plant = Plant(**mats, anchors=anchors, axis=body.axis)
     ev = plant.eigenvalues()

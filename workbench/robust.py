@@ -13,13 +13,23 @@ the worst case written as an epigraph (min t s.t. TFE_s(k) ≤ t for every s), s
 the NLP stays smooth. Anchor No. 1 is the least worst-case travel, No. N the least
 objective with every scenario's travel at the design's limit; ε is spread between them.
 
-What each scenario contributes is what :class:`workbench.pareto.ParetoProblem` builds
-for the design at that mass: the single-shooting metrics (TFE and the KS soft-maximum
-travel, with exact forward sensitivities) and the sampled loop's abscissa, with their
-exact derivatives. The scenarios' closed loops carry their masses as constants, so they
-enter the one NLP stacked side by side, not as a CasADi ``map`` of one function. Every
-answer is re-evaluated on the exact model of every scenario (exact element, true
-maximum travel at every sample); the outer ε correction of the nominal front (the KS
+The scenarios are a parameter of one model: the NLP's closed loop is built once with
+its plant as expressions of the plant parameter vector p (masses, the body's springs
+and dampers, the suspension; :func:`workbench.plant.symbolic_plant`), and one function
+f(ξ, p) -> ([TFE, KS travel], their Jacobian by ξ) — one simulation with exact forward
+sensitivities (:meth:`workbench.pareto.ParetoProblem.shooting_function`), compiled once
+— is evaluated for all scenarios by one CasADi ``map`` (``"thread"``: the scenarios
+run on parallel threads). The sampled loop's abscissa of every scenario comes likewise
+from one map of the parametric loop's linearisation
+(:class:`workbench.stability.LoopAbscissa` with ``scenarios``). The former form, one
+:class:`workbench.pareto.ParetoProblem` per scenario stacked side by side, is kept as
+``evaluation="stacked"`` for comparison (the same numbers; ``benchmarks/bench_robust.py``
+times both).
+
+Each scenario's own :class:`workbench.pareto.ParetoProblem` still serves what is per
+scenario by nature: its exact model, on which every answer is re-evaluated (exact
+element, true maximum travel at every sample), and its own optimum at the travel limit,
+a start of anchor No. N. The outer ε correction of the nominal front (the KS
 over-estimate of the worst travel) is kept.
 """
 
@@ -37,13 +47,17 @@ import casadi as ca
 import numpy as np
 import pandas as pd
 
+from workbench.callbacks import CachedCallback
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation
 from workbench.pareto import TRAVEL_TOL, ParetoProblem
+from workbench.plant import parameter_vector, symbolic_plant
+from workbench.stability import LoopAbscissa
 from workbench.studies import Design
 
 __all__ = [
     "OBJECTIVES",
+    "EVALUATIONS",
     "RobustPoint",
     "RobustFront",
     "RobustProblem",
@@ -54,6 +68,7 @@ __all__ = [
 ]
 
 OBJECTIVES = ("worst", "mean")
+EVALUATIONS = ("map", "stacked")
 
 
 def parse_robust(text: str) -> tuple[float, ...]:
@@ -277,9 +292,24 @@ class RobustProblem:
         ``"worst"`` (max over the scenarios) or ``"mean"`` TFE.
     progress
         Callable for progress lines.
+    evaluation
+        ``"map"`` (default): the scenarios as a parameter of one model, evaluated by one
+        CasADi ``map``; ``"stacked"``: each scenario's own ParetoProblem functions side
+        by side in the NLP (the former form, for comparison).
+    threads
+        Threads of the ``map`` (``"thread"`` parallelisation; 1 evaluates the scenarios
+        one after another in one call).
     **overrides
         Pareto settings to override (``points``, ``starts``, …), as
         :meth:`workbench.studies.Design.pareto_problem` takes them.
+
+    Attributes
+    ----------
+    problems
+        Each scenario's own :class:`workbench.pareto.ParetoProblem`.
+    parameters
+        The scenarios' plant parameter vectors, one column each (``"map"``; SI units,
+        :func:`workbench.plant.parameter_symbols` order).
     """
 
     def __init__(
@@ -289,10 +319,16 @@ class RobustProblem:
         masses: tuple[float, ...],
         objective: str = "worst",
         progress: Callable[[str], None] | None = None,
+        evaluation: str = "map",
+        threads: int = 2,
         **overrides: Any,
     ) -> None:
         if objective not in OBJECTIVES:
             raise InputError(f"robust objective {objective!r}; expected one of {OBJECTIVES}")
+        if evaluation not in EVALUATIONS:
+            raise InputError(f"robust evaluation {evaluation!r}; expected one of {EVALUATIONS}")
+        if not (isinstance(threads, int) and threads >= 1):
+            raise InputError(f"robust threads: {threads!r}; expected an integer >= 1")
         if not masses:
             raise InputError("--robust needs at least one occupant mass")
         self.design = design
@@ -313,27 +349,76 @@ class RobustProblem:
                 raise InputError("the scenarios do not share the gains' scaling")
         self.settings = p0.settings
         self.travel_limit = p0.travel_limit
+        self.evaluation = evaluation
+        self.threads = threads
         self.evaluations = 0
         self._gap = 0.0
+        self.parameters: np.ndarray | None = None
+        self._map: CachedCallback | None = None
+        self._alpha_map: LoopAbscissa | None = None
+        if evaluation == "map":
+            self._build_map(scenario_designs(design, self.masses))
         self._build()
+
+    # -- the scenarios as one parametric model --------------------------------------------
+    def _build_map(self, designs: list[Design]) -> None:
+        """f(ξ, p) and the loop's linearisation, built once, mapped over the scenarios."""
+        p0 = self.problems[0]
+        body = designs[0].body
+        sp = symbolic_plant(body.model, body.anchors)
+        columns = []
+        for d, p in zip(designs, self.problems, strict=True):
+            plant = p.nlp_loop.plant
+            m1 = 1.0 / plant.Ba[1, 0]
+            pv = parameter_vector(d.body.model, plant.Bs[1, 0] * m1, plant.Bs[1, 1] * m1)
+            mats = sp.function(pv)
+            for name, value in zip(sp.function.name_out(), mats, strict=True):
+                if not np.allclose(np.array(value), getattr(plant, name), rtol=1e-12, atol=0):
+                    raise InputError(
+                        f"occupant {d.body.model.occupant_mass} kg: the parametric plant's "
+                        f"{name} differs from the scenario's own plant"
+                    )
+            columns.append(pv)
+        P = np.column_stack(columns)
+        self.parameters = P
+        S = P.shape[1]
+        # One RK4 substep count for all: the most any scenario's own loop takes.
+        nlp_loop = p0.nlp_loop.with_parametric(sp, max(p.nlp_loop.substeps for p in self.problems))
+        margin = [p.margin_loop or p.exact_loop for p in self.problems]
+        margin_loop = margin[0].with_parametric(sp, max(m.substeps for m in margin))
+        f = p0.shooting_function(nlp_loop)  # (ξ, p) -> ([TFE, KS], J): compiled once
+        fmap = f.map(S, "thread", min(self.threads, S)) if self.threads > 1 else f.map(S)
+        xi = ca.MX.sym("xi", 2)
+        vals, jacs = fmap(ca.repmat(xi, 1, S), ca.DM(P))  # 2 × S, 2 × 2S
+        # Rows: TFE of every scenario, then KS travel (m) of every scenario.
+        out = ca.vertcat(vals[0, :].T, vals[1, :].T)
+        jac = ca.vertcat(*[jacs[r, 2 * j : 2 * j + 2] for r in (0, 1) for j in range(S)])
+        scenarios = ca.Function("robust_scenarios", [xi], [out, jac])
+        self._map = CachedCallback(scenarios, 2, 2 * S, "robust_shooting")
+        self._alpha_map = LoopAbscissa(margin_loop, "robust_abscissa", scenarios=P)
 
     # -- the one NLP over all scenarios ---------------------------------------------------
     def _build(self) -> None:
         s, L = self.settings, self.travel_limit
         p0 = self.problems[0]
+        S = len(self.problems)
         xi = ca.MX.sym("xi", 2)
         t = ca.MX.sym("t")  # epigraph of the worst TFE (or, for anchor No. 1, travel / L)
         eps = ca.MX.sym("eps")
         mode = ca.MX.sym("mode")  # 1: least worst travel (No. 1); 0: objective s.t. travel <= eps
-        k = p0._mx_gains(xi)
-        tfe, ks, alpha = [], [], []
-        for p in self.problems:
-            m = p._shooting(xi)  # [TFE, KS travel] of this scenario, exact derivatives
-            tfe.append(m[0])
-            ks.append(m[1] / L)
-            alpha.append(p.abscissa(k))
-        tfe, ks, alpha = ca.vertcat(*tfe), ca.vertcat(*ks), ca.vertcat(*alpha)
-        S = len(self.problems)
+        k = p0.gains_expr(xi)
+        if self._map is not None:
+            m = self._map(xi)  # [TFE_1..S, KS_1..S]: one map over the scenarios
+            tfe, ks = m[:S], m[S:] / L
+            alpha = self._alpha_map(k)
+        else:
+            tfe, ks, alpha = [], [], []
+            for p in self.problems:
+                m = p.shooting(xi)  # [TFE, KS travel] of this scenario, exact derivatives
+                tfe.append(m[0])
+                ks.append(m[1] / L)
+                alpha.append(p.abscissa(k))
+            tfe, ks, alpha = ca.vertcat(*tfe), ca.vertcat(*ks), ca.vertcat(*alpha)
         if self.objective == "worst":
             f = t
             g_obj = mode * (ks - t) + (1 - mode) * (tfe - t)
@@ -367,16 +452,38 @@ class RobustProblem:
         self.solver = ca.nlpsol("robust_pareto", "ipopt", nlp, opts)
         self.ubg = [0.0] * (3 * S)
 
-    def _metrics(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """NLP-side TFE and KS travel (m) of every scenario at ξ."""
-        vals = [np.asarray(p._shooting.values(xi)[0]).ravel() for p in self.problems]
+    def metrics(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The NLP's TFE and KS travel (m) of every scenario at scaled gains ξ.
+
+        Parameters
+        ----------
+        xi
+            Scaled gains, [0, 1]².
+
+        Returns
+        -------
+        tfe, ks
+            One value per scenario each (the NLP's loop: smoothed rule, surrogate).
+        """
+        xi = np.asarray(xi, dtype=float)
+        if self._map is not None:
+            v = self._map.output(xi)
+            S = len(self.problems)
+            return v[:S].copy(), v[S:].copy()
+        vals = [p.metrics(xi) for p in self.problems]
         return np.array([v[0] for v in vals]), np.array([v[1] for v in vals])
+
+    def abscissas(self, k1: float, k2: float) -> np.ndarray:
+        """The loop abscissa α of every scenario at gains (N/m, N s/m), 1/s."""
+        if self._alpha_map is not None:
+            return self._alpha_map.output(np.array([k1, k2], dtype=float))
+        return np.array([p.evaluator.abscissa(k1, k2) for p in self.problems])
 
     def solve(
         self, eps: float, xi0: np.ndarray, least_travel: bool = False
     ) -> tuple[np.ndarray, int, float]:
         """One NLP from ``xi0``: scaled gains, Ipopt iterations, worst KS travel (m)."""
-        tfe0, ks0 = self._metrics(np.asarray(xi0, dtype=float))
+        tfe0, ks0 = self.metrics(np.asarray(xi0, dtype=float))
         t_lo, t_hi = -np.inf, np.inf
         if least_travel:
             t0 = float(np.max(ks0)) / self.travel_limit
@@ -397,7 +504,7 @@ class RobustProblem:
         )
         st = self.solver.stats()
         xi = np.clip(np.asarray(res["x"]).ravel()[:2], 0.0, 1.0)
-        _, ks = self._metrics(xi)
+        _, ks = self.metrics(xi)
         return xi, int(st.get("iter_count", 0)), float(np.max(ks))
 
     # -- the exact model of every scenario ------------------------------------------------
@@ -420,7 +527,7 @@ class RobustProblem:
         for _ in range(50 * count):
             xi = rng.uniform(0.0, 1.0, 2)
             k = p0.gains(xi)
-            if all(p.evaluator.abscissa(k[0], k[1]) <= -margin for p in self.problems):
+            if np.all(self.abscissas(k[0], k[1]) <= -margin):
                 out.append(xi)
                 if len(out) == count:
                     break
@@ -523,7 +630,7 @@ class RobustProblem:
         # near the hardest scenario's (found from the same seeded random starts).
         itn = 0
         for p in self.problems:
-            own, it = p._point(L, self.random_starts(s.starts, np.random.default_rng(s.seed)))
+            own, it = p.solve_point(L, self.random_starts(s.starts, np.random.default_rng(s.seed)))
             itn += it
             if own is not None:
                 starts_last.append(p0.scaled([own[0].k1, own[0].k2]))

@@ -26,6 +26,8 @@ import math
 import casadi as ca
 import numpy as np
 
+from workbench.callbacks import JacobianCallback
+from workbench.errors import InputError
 from workbench.plant import Plant
 
 __all__ = [
@@ -78,7 +80,7 @@ def spectral_abscissa(A: np.ndarray) -> float:
     return float(np.linalg.eigvals(A).real.max())
 
 
-class LoopAbscissa(ca.Callback):
+class LoopAbscissa(JacobianCallback):
     """Stability of the real sampled closed loop, linearised at rest, as a function of k.
 
     The closed loop's own step map x⁺ = f(x, w, k) (:class:`workbench.closed_loop.
@@ -91,103 +93,114 @@ class LoopAbscissa(ca.Callback):
     first-order force-lag model misses (an element's own stiffness, the sample delay).
     Its derivative is exact where λ is simple: dα/dk_i = f_s Re(wᴴ (∂J/∂k_i) v / (λ wᴴ v)).
 
+    With ``scenarios``, the loop's step with its plant parameters as an input
+    (:meth:`workbench.closed_loop.ClosedLoop.parametric_step`) is linearised once, and
+    the Jacobians of all scenarios come from one CasADi ``map`` of it: the callback's
+    output is then α of every scenario (a column of S), its Jacobian S × 2.
+
     Parameters
     ----------
     loop
-        The closed loop (its exact strategy).
+        The closed loop (its exact strategy); with ``scenarios``, a loop with a
+        parametric plant.
     name
         Name of the CasADi function.
+    scenarios
+        Plant parameter vectors of the scenarios, one column each (``n_p`` × S), or
+        ``None`` for the loop's own plant (output α, one number).
     """
 
-    def __init__(self, loop, name: str = "loop_abscissa") -> None:
-        ca.Callback.__init__(self)
+    def __init__(self, loop, name: str = "loop_abscissa", scenarios: np.ndarray | None = None):
+        super().__init__()
         nc, n = loop.n_continuous, loop.n_state
         xs = ca.SX.sym("x", n)
         k = ca.SX.sym("k", 2)
         zero = ca.DM.zeros(2)
-        nxt, _ = loop._step(xs, zero, zero, k)
+        if scenarios is None:
+            ins = [k]
+            nxt, _ = loop._step(xs, zero, zero, k)
+            count = 1
+        else:
+            P = np.asarray(scenarios, dtype=float)
+            if P.ndim != 2 or P.shape[0] != loop.n_parameters or P.shape[1] < 1:
+                raise InputError(
+                    f"scenarios: {P.shape} parameter array; expected {loop.n_parameters} rows "
+                    "(the loop's plant parameters) and one column per scenario"
+                )
+            p = ca.SX.sym("p", loop.n_parameters)
+            ins = [k, p]
+            nxt, _ = loop.parametric_step()(xs, zero, zero, k, p)
+            count = P.shape[1]
         J = ca.jacobian(nxt[:nc], xs)[:, :nc]
         J = ca.substitute(J, xs, ca.DM(loop.initial_state()))
+        dJ = ca.jacobian(ca.vec(J), k)
         self.fs = loop.fs
         self.nc = nc
-        self.J = ca.Function("loop_jacobian", [k], [J])
-        self.dJ = ca.Function("loop_jacobian_dk", [k], [ca.jacobian(ca.vec(J), k)])
-        self._jac: _LoopAbscissaJacobian | None = None
-        self.construct(name, {"enable_fd": False})
+        self.count = count
+        one = ca.Function("loop_jacobian", ins, [J, dJ])
+        if scenarios is None:
+            self._jacobians = one
+        else:
+            # One map of the scenarios' linearisation: J_s and ∂J_s/∂k side by side.
+            mapped = one.map(count)
+            kk = ca.MX.sym("k", 2)
+            Js, dJs = mapped(ca.repmat(kk, 1, count), ca.DM(P))
+            self._jacobians = ca.Function("loop_jacobians", [kk], [Js, dJs])
+        self.construct_callback(name, 2, count)
 
-    def get_n_in(self) -> int:  # noqa: D102 - CasADi callback protocol
-        return 1
+    def _matrices(self, k: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """∂f/∂x (nc × nc) and ∂vec(∂f/∂x)/∂k (nc² × 2) of every scenario at gains k."""
+        Js, dJs = (np.array(m) for m in self._jacobians(k))
+        nc = self.nc
+        return (
+            [Js[:, j * nc : (j + 1) * nc] for j in range(self.count)],
+            [dJs[:, 2 * j : 2 * j + 2] for j in range(self.count)],
+        )
 
-    def get_n_out(self) -> int:  # noqa: D102
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:  # noqa: D102
-        return ca.Sparsity.dense(2, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:  # noqa: D102
-        return ca.Sparsity.dense(1, 1)
-
-    def value(self, k: np.ndarray) -> float:
-        """α at gains ``k``, 1/s (``inf`` for non-finite gains or a non-finite map)."""
+    def output(self, k: np.ndarray) -> np.ndarray:
+        """α of every scenario at gains ``k``, 1/s (``inf`` where non-finite)."""
         k = np.asarray(k, dtype=float).ravel()
         if not np.all(np.isfinite(k)):
-            return math.inf
-        J = np.array(self.J(k))
-        if not np.all(np.isfinite(J)):
-            return math.inf
-        rho = np.abs(np.linalg.eigvals(J)).max()
-        return math.inf if rho == 0 else float(self.fs * np.log(rho))
+            return np.full(self.count, math.inf)
+        out = []
+        for J in self._matrices(k)[0]:
+            if not np.all(np.isfinite(J)):
+                out.append(math.inf)
+                continue
+            rho = np.abs(np.linalg.eigvals(J)).max()
+            out.append(math.inf if rho == 0 else float(self.fs * np.log(rho)))
+        return np.array(out)
 
-    def gradient(self, k: np.ndarray) -> np.ndarray:
-        """dα/dk at the eigenvalue of largest modulus."""
+    def jacobian(self, k: np.ndarray) -> np.ndarray:
+        """dα/dk of every scenario (S × 2) at the eigenvalue of largest modulus."""
         import scipy.linalg
 
         k = np.asarray(k, dtype=float).ravel()
         if not np.all(np.isfinite(k)):
-            return np.zeros(2)
-        J = np.array(self.J(k))
-        dJ = np.array(self.dJ(k))
-        lam, wl, vr = scipy.linalg.eig(J, left=True, right=True)
-        i = int(np.argmax(np.abs(lam)))
-        v, w, li = vr[:, i], wl[:, i], lam[i]
-        den = np.vdot(w, v) * li
-        out = []
-        for j in range(2):
-            dM = dJ[:, j].reshape(self.nc, self.nc, order="F")
-            out.append(self.fs * (np.vdot(w, dM @ v) / den).real)
-        return np.array(out)
+            return np.zeros((self.count, 2))
+        rows = []
+        for J, dJ in zip(*self._matrices(k), strict=True):
+            lam, wl, vr = scipy.linalg.eig(J, left=True, right=True)
+            i = int(np.argmax(np.abs(lam)))
+            v, w, li = vr[:, i], wl[:, i], lam[i]
+            den = np.vdot(w, v) * li
+            row = []
+            for j in range(2):
+                dM = dJ[:, j].reshape(self.nc, self.nc, order="F")
+                row.append(self.fs * (np.vdot(w, dM @ v) / den).real)
+            rows.append(row)
+        return np.array(rows)
 
-    def eval(self, arg):  # noqa: D102
-        return [self.value(np.asarray(arg[0]))]
+    def value(self, k: np.ndarray) -> float:
+        """α at gains ``k``, 1/s (``inf`` for non-finite gains or a non-finite map).
 
-    def has_jacobian(self) -> bool:  # noqa: D102
-        return True
+        The first scenario's with ``scenarios``; see :meth:`output` for all.
+        """
+        return float(self.output(k)[0])
 
-    def get_jacobian(self, name, inames, onames, opts):  # noqa: D102
-        self._jac = _LoopAbscissaJacobian(self, name)
-        return self._jac
-
-
-class _LoopAbscissaJacobian(ca.Callback):
-    def __init__(self, parent: LoopAbscissa, name: str) -> None:
-        ca.Callback.__init__(self)
-        self.parent = parent
-        self.construct(name, {"enable_fd": False})
-
-    def get_n_in(self) -> int:
-        return 2
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(2, 1) if i == 0 else ca.Sparsity.dense(1, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(1, 2)
-
-    def eval(self, arg):
-        return [ca.DM(self.parent.gradient(np.asarray(arg[0]))).T]
+    def gradient(self, k: np.ndarray) -> np.ndarray:
+        """dα/dk at the eigenvalue of largest modulus (the first scenario's)."""
+        return self.jacobian(k)[0]
 
 
 def loop_abscissa(loop, k1: float, k2: float) -> float:

@@ -307,7 +307,7 @@ def test_mat_and_csv_versions_give_the_same_parameters(tmp_path):
     assert csv_fit.mean_nrmse() < 0.03
     out = csv_fit.write(tmp_path / "out")
     report = (out / "report.md").read_text()
-    assert "- signals: format auto, delimiter auto, header auto" in report
+    assert "- signals: format auto, delimiter auto, header detected" in report
     assert "Butterworth low-pass order 4 at 30 Hz" in report
     summary = json.loads((out / "summary.json").read_text())
     assert summary["spec"]["study"]["signals"]["columns"]["stroke_mm"] == "x"
@@ -419,3 +419,27 @@ def test_utfsm_records_read_raw_match_the_plain_path(shared_data, repo):
         # the filtered derivative against plain central differences: < 0.5 % rms
         rel = np.sqrt(np.mean((b.v - a.v) ** 2) / np.mean(a.v**2))
         assert rel < 5e-3, (a.file, rel)
+
+
+def test_a_record_overrides_the_study_signals_keys(tmp_path):
+    (tmp_path / "data").mkdir()
+    d = _damper(600)
+    for name in ("a", "b"):
+        _csv(
+            tmp_path / "data" / f"{name}.csv",
+            [("t", d["t"]), ("x", d["x"]), ("F", d["F"])],
+            ",",
+            True,
+        )
+    signals = 'columns = { t = "t", x = "x", F = "F" }\nvelocity_filter = { method = "central" }\n'
+    records = (
+        '[[records]]\nfile = "a.csv"\ncurrent = 0.0\n'
+        '[[records]]\nfile = "b.csv"\ncurrent = 0.0\nsignals = { trim = [1.0, 2.0] }\n'
+    )
+    study = load_study(_study(tmp_path, signals, records))
+    a, b = load_records(study)
+    assert a.t.size == 600 and b.t.size == 201  # 1 s at 200 Hz, both ends
+    js = study.to_json()
+    assert "signals" not in js["records"][0]
+    assert js["records"][1]["signals"]["trim_s"] == [1.0, 2.0]
+    assert js["records"][1]["signals"]["columns"] == {"t": "t", "x": "x", "F": "F"}

@@ -83,6 +83,7 @@ from workbench.actuators.mr_damper import (
 )
 from workbench.errors import InputError
 from workbench.identify.signals import (
+    UNITS,
     SignalSpec,
     parse_signal_spec,
     read_signals,
@@ -129,13 +130,8 @@ DEFAULT_FIXED: dict[str, dict[str, float | None]] = {
     "mr_tanh": {"tau_coil": None},
 }
 
-# unit name → factor to SI, per column
-_UNITS: dict[str, dict[str, float]] = {
-    "t": {"s": 1.0, "ms": 1e-3},
-    "x": {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "um": 1e-6},
-    "v": {"m/s": 1.0, "mm/s": 1e-3, "cm/s": 1e-2},
-    "F": {"N": 1.0, "kN": 1e3},
-}
+# unit name → factor to SI, per column: the raw-signal path's table (one for both paths)
+_UNITS: dict[str, dict[str, float]] = UNITS
 _SI_UNITS = {"t": "s", "x": "m", "v": "m/s", "F": "N"}
 _SKIP_COLUMNS = {"_", "-"}
 _ROLES = ("fit", "validate")
@@ -2210,13 +2206,23 @@ def _signals_lines(study: dict[str, Any]) -> list[str]:
         return []
     vf = sig.get("velocity_filter")
     split = sig.get("split")
+    header = {True: "a header row", False: "no header"}.get(sig["header"], "header detected")
+    rate = (
+        "from each file's time column"
+        if sig["sample_rate_hz"] is None
+        else f"sample_rate {sig['sample_rate_hz']:g} Hz where a file has no usable time column"
+    )
+    if sig["sample_rates_hz"]:
+        rate += f"; per signal {sig['sample_rates_hz']} Hz"
     lines = [
-        f"- signals: format {sig['format']}, delimiter {sig['delimiter']}, header "
-        f"{sig['header']}; columns {sig['columns']} (name in file → quantity); units "
-        f"{study.get('units')}",
-        f"- rates: time column or sample_rate {sig['sample_rate_hz']} Hz, per signal "
-        f"{sig['sample_rates_hz'] or '–'}; resampled to "
-        + (f"{sig['resample_hz']:g} Hz ({sig['resample_method']})" if sig["resample_hz"] else "–"),
+        f"- signals: format {sig['format']}, delimiter {sig['delimiter']}, {header}; columns "
+        f"{sig['columns']} (name in file → quantity); units {study.get('units')}",
+        f"- rates: {rate}; resampled to "
+        + (
+            f"{sig['resample_hz']:g} Hz ({sig['resample_method']})"
+            if sig["resample_hz"]
+            else "– (as recorded)"
+        ),
         f"- velocity: {study.get('velocity')}"
         + (f", {vf['description']}" if vf and study.get("velocity") == "derived" else ""),
         f"- trim: {sig['trim_s'] if sig['trim_s'] else '–'} s; split: "
@@ -2248,10 +2254,13 @@ def _report(result: IdentificationResult) -> str:
         f"{result.iterations} iterations after screening, {result.elapsed_s:.1f} s",
         f"- velocity input: {velocity}"
         + (
-            " (central differences of the stroke; the published fit is shown both on the "
+            " (as given in the records)"
+            if not same
+            else " (derived from the stroke, see signals below; the published fit is shown "
+            "both on the records as given and on this same input)"
+            if velocity == "derived"
+            else " (central differences of the stroke; the published fit is shown both on the "
             "records as given and on this same input)"
-            if same
-            else " (as given in the records)"
         ),
     ]
     lines += _signals_lines(result.spec.get("study", {}))

@@ -328,3 +328,30 @@ def test_design_refuses_a_missing_or_doubled_body_file(tmp_path):
     with pytest.raises(InputError, match="not a JSON body file"):
         load_design(_design(tmp_path, f'preset_file = "{tmp_path / "bad.json"}"'))
     assert main(["evaluate", str(_design(tmp_path, 'preset_file = "nowhere.json"'))]) == 2
+
+
+def test_seat_to_head_transmissibility_fit_in_db_and_radians(tmp_path):
+    # with cab anchors, c12 ∥ c2 (and d12 ∥ d2) act alike on m2 in a transmissibility:
+    # only their sums count, so c2, d2 are held at the preset's values here
+    f = 0.25 * 2.0 ** (np.arange(76) / 12.0)
+    h = numpy_response(seated_x_3dof(), f, "cab", "seat", mass=3)
+    e = np.random.default_rng(5).standard_normal((2, f.size))
+    hm = h * np.exp(0.03 * (e[0] + 1j * e[1]))
+    rows = "\n".join(
+        f"{a},{20 * np.log10(abs(b))},{np.angle(b)}" for a, b in zip(f, hm, strict=True)
+    )
+    (tmp_path / "t.csv").write_text("f,T_dB,phi_rad\n" + rows + "\n")
+    (tmp_path / "t.toml").write_text(
+        '[apparent_mass]\nfile = "t.csv"\ncurve = "transmissibility"\n'
+        'mass = "head and upper trunk"\n'
+        'columns = { frequency = "f", magnitude = "T_dB", phase = "phi_rad" }\n'
+        'units = { magnitude = "dB", phase = "rad" }\npreset = "seated_x_3dof"\n'
+        'free = ["m2", "m3", "c12", "d12", "c23", "d23"]\n'
+        "static_mass = 55.0\nfix_total_mass = true\nstarts = 3\n"
+    )
+    r = fit_body(load_study(tmp_path / "t.toml"), progress=lambda _msg: None)
+    assert r.converged and r.identifiable and r.study.mass == 3
+    assert 0.025 < r.residual_sigma < 0.035  # the noise put in
+    # the fitted curve is nearer the noise-free curve than the data are (3 %)
+    err = np.log(transmissibility(r.body, f) / h)
+    assert np.sqrt(np.mean(err.real**2 + err.imag**2)) < 0.01

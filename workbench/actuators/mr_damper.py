@@ -377,7 +377,7 @@ def _check_current_max(current_max: float) -> float:
 def _coil_lag_parameter() -> Parameter:
     # Order of magnitude from Spencer et al. (1997): their current driver/coil filter
     # has η = 190 1/s, τ = 1/η ≈ 5.3 ms. Constant-current records carry no information
-    # on it, so it is not identified from them.
+    # on it; records with a varying input (MeasuredRecord.u) identify it.
     return Parameter(
         "tau_coil",
         "s",

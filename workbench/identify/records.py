@@ -23,6 +23,14 @@ Method
   the record's current; the fit holds both hysteresis branches below κ_b as
   constraints (``BoucWenDamper.stiffness_constraints``). The result reports the change
   of every NRMSE when the sub-steps are doubled (step halving).
+* Time-varying input: a record with ``u`` (one input value per sample) drives the
+  element's own :meth:`~ControlElement.dynamics` and :meth:`~ControlElement.force`
+  (with a coil lag ``di_eff/dt = (u − i_eff)/τ``, the lag starting steady at
+  i_eff(0) = u_0), u held over each sample (zero-order hold, u_k on [t_k, t_k+1), so a
+  switching command stays sharp and each RK4 sub-step sees a smooth right-hand side);
+  then ``tau_coil`` is fitted with the rest, the sensitivities run in every free
+  parameter, the stiffness bounds hold at each input the record visits, and the convex
+  start (which groups samples by constant current) is skipped.
 * Derivatives: exact, forward-mode AD through the simulation, but only in the few
   quantities that enter the dynamics at each record's constant current
   (:class:`~workbench.actuators.mr_damper.ConstantInputForm`: for Bouc–Wen
@@ -124,7 +132,8 @@ MODELS: dict[str, type[ControlElement]] = {
 #: with their values (None: the model's nominal). A is not identifiable beside α, β and
 #: γ; n = 2 as published; k0 = 0: the published 0.15 N/m changes no force on these
 #: records by more than 0.01 N, and at 0 the state y drops out of the simulation;
-#: constant-current records carry no information on a coil lag.
+#: constant-current records carry no information on a coil lag (``tau_coil`` is
+#: released when the fit records carry a varying input ``u``).
 DEFAULT_FIXED: dict[str, dict[str, float | None]] = {
     "bouc_wen_modified": {"A": None, "n": None, "k0": 0.0, "tau_coil": None},
     "mr_tanh": {"tau_coil": None},
@@ -930,7 +939,10 @@ def record_substeps(
         default the element's values.
 
     ``h ≤ max_substep`` and ``κ_bound(i) · max|v| · h ≤ stability_factor``: on the
-    loading branch the driving velocity |ẋ − ẏ| stays below |ẋ| (α, c0, c1 ≥ 0).
+    loading branch the driving velocity |ẋ − ẏ| stays below |ẋ| (α, c0, c1 ≥ 0); κ_bound
+    at every input the record visits (:func:`record_currents`). With a varying input
+    and a coil lag also ``h/τ_min ≤ stability_factor``, τ_min the smallest lag the fit
+    may reach (the lower bound of ``tau_coil``).
     """
     options = options or FitOptions()
     p_ref = element.parameter_vector() if p_ref is None else p_ref

@@ -1,7 +1,9 @@
 """The robust front over occupant masses: every scenario's constraints, exact numbers.
 
 A short record (20 s) and 3 points keep this to seconds; the ideal force actuator is
-the quickest controlled system.
+the quickest controlled system. The scenarios enter the NLP as one CasADi map of one
+parametric function; each scenario's own ParetoProblem (built anyway for its exact
+model) is the independent reference it must reproduce.
 """
 
 from __future__ import annotations
@@ -16,8 +18,10 @@ import numpy as np
 import pytest
 
 from workbench.body import seated_x_3dof
+from workbench.closed_loop import ClosedLoop
 from workbench.errors import InputError
 from workbench.evaluation import MARGIN_TOL
+from workbench.plant import symbolic_plant
 from workbench.robust import (
     RobustProblem,
     add_robust_arguments,
@@ -84,6 +88,45 @@ def test_no_neighbouring_gains_do_better_in_the_worst_case(traced):
             ans = problem.evaluate(float(k[0]), float(k[1]))
             feasible = ans.status == "ok" and ans.travel <= problem.travel_limit
             assert not (feasible and ans.objective < last.objective * (1 - 1e-3)), (d1, d2)
+
+
+def test_one_map_reproduces_every_scenarios_own_functions(traced):
+    """The mapped parametric model = each scenario's own compiled model, values and slopes."""
+    _, problem, _ = traced
+    assert problem.evaluation == "map" and problem.parameters.shape == (11, len(MASSES))
+    # The occupant scales m2, m3 and the body's links; m1 (row 0) and cs (row 9) stay.
+    assert np.allclose(problem.parameters[1] / problem.parameters[1, 0], np.array(MASSES) / 55)
+    assert np.ptp(problem.parameters[[0, 9]], axis=1).max() == 0.0
+    S = len(MASSES)
+    for xi in (np.array([0.3, 0.7]), np.array([0.55, 0.45])):
+        y, J = problem.scenario_metrics.values(xi)
+        k = problem.problems[0].gains(xi)
+        alpha = problem.scenario_abscissa.output(k)
+        dalpha = problem.scenario_abscissa.jacobian(k)
+        for j, p in enumerate(problem.problems):
+            yj, Jj = p.shooting.values(xi)
+            np.testing.assert_allclose([y[j], y[S + j]], yj, rtol=1e-12)
+            np.testing.assert_allclose(J[[j, S + j]], Jj, rtol=1e-9, atol=1e-12 * abs(Jj).max())
+            assert alpha[j] == pytest.approx(p.abscissa.value(k), rel=1e-12)
+            np.testing.assert_allclose(dalpha[j], p.abscissa.gradient(k), rtol=1e-9)
+    stacked_tfe, stacked_ks = zip(*(p.metrics(xi) for p in problem.problems), strict=True)
+    tfe, ks = problem.metrics(xi)
+    np.testing.assert_allclose(tfe, stacked_tfe, rtol=1e-12)
+    np.testing.assert_allclose(ks, stacked_ks, rtol=1e-12)
+
+
+def test_parametric_loop_refuses_another_topology_and_a_missing_plant(traced):
+    design, problem, _ = traced
+    loop = problem.problems[0].nlp_loop
+    with pytest.raises(InputError, match="no parametric plant"):
+        loop.parametric_step()
+    from workbench.body import seated_z_4dof
+
+    other = symbolic_plant(seated_z_4dof(), "inertial")
+    with pytest.raises(InputError, match="another body topology"):
+        ClosedLoop(loop.plant, loop.fs, loop.weighting, parametric=other)
+    with pytest.raises(InputError, match="evaluation 'pooled'"):
+        RobustProblem(design, "ideal", MASSES, evaluation="pooled")
 
 
 def test_frame_json_and_files(traced, tmp_path):

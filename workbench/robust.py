@@ -11,7 +11,8 @@ paper §5.2, eqs 5.17–5.18, made robust):
 
 the worst case written as an epigraph (min t s.t. TFE_s(k) ≤ t for every s), so that
 the NLP stays smooth. Anchor No. 1 is the least worst-case travel, No. N the least
-objective with every scenario's travel at the design's limit; ε is spread between them.
+objective with every scenario's travel within the design's limit; ε is spread between
+their worst travels.
 
 The scenarios are a parameter of one model: the NLP's closed loop is built once with
 its plant as expressions of the plant parameter vector p (masses, the body's springs
@@ -310,6 +311,12 @@ class RobustProblem:
     parameters
         The scenarios' plant parameter vectors, one column each (``"map"``; SI units,
         :func:`workbench.plant.parameter_symbols` order).
+    scenario_metrics
+        ``"map"``: the NLP's callback ξ -> [TFE_1..S, KS_1..S (m)] with its Jacobian,
+        one mapped call for all scenarios (``None`` when stacked).
+    scenario_abscissa
+        ``"map"``: k -> α of every scenario (1/s), from one map of the loop's
+        linearisation (``None`` when stacked).
     """
 
     def __init__(
@@ -354,8 +361,8 @@ class RobustProblem:
         self.evaluations = 0
         self._gap = 0.0
         self.parameters: np.ndarray | None = None
-        self._map: CachedCallback | None = None
-        self._alpha_map: LoopAbscissa | None = None
+        self.scenario_metrics: CachedCallback | None = None
+        self.scenario_abscissa: LoopAbscissa | None = None
         if evaluation == "map":
             self._build_map(scenario_designs(design, self.masses))
         self._build()
@@ -394,8 +401,8 @@ class RobustProblem:
         out = ca.vertcat(vals[0, :].T, vals[1, :].T)
         jac = ca.vertcat(*[jacs[r, 2 * j : 2 * j + 2] for r in (0, 1) for j in range(S)])
         scenarios = ca.Function("robust_scenarios", [xi], [out, jac])
-        self._map = CachedCallback(scenarios, 2, 2 * S, "robust_shooting")
-        self._alpha_map = LoopAbscissa(margin_loop, "robust_abscissa", scenarios=P)
+        self.scenario_metrics = CachedCallback(scenarios, 2, 2 * S, "robust_shooting")
+        self.scenario_abscissa = LoopAbscissa(margin_loop, "robust_abscissa", scenarios=P)
 
     # -- the one NLP over all scenarios ---------------------------------------------------
     def _build(self) -> None:
@@ -407,10 +414,10 @@ class RobustProblem:
         eps = ca.MX.sym("eps")
         mode = ca.MX.sym("mode")  # 1: least worst travel (No. 1); 0: objective s.t. travel <= eps
         k = p0.gains_expr(xi)
-        if self._map is not None:
-            m = self._map(xi)  # [TFE_1..S, KS_1..S]: one map over the scenarios
+        if self.scenario_metrics is not None:
+            m = self.scenario_metrics(xi)  # [TFE_1..S, KS_1..S]: one map over the scenarios
             tfe, ks = m[:S], m[S:] / L
-            alpha = self._alpha_map(k)
+            alpha = self.scenario_abscissa(k)
         else:
             tfe, ks, alpha = [], [], []
             for p in self.problems:
@@ -466,8 +473,8 @@ class RobustProblem:
             One value per scenario each (the NLP's loop: smoothed rule, surrogate).
         """
         xi = np.asarray(xi, dtype=float)
-        if self._map is not None:
-            v = self._map.output(xi)
+        if self.scenario_metrics is not None:
+            v = self.scenario_metrics.output(xi)
             S = len(self.problems)
             return v[:S].copy(), v[S:].copy()
         vals = [p.metrics(xi) for p in self.problems]
@@ -475,8 +482,8 @@ class RobustProblem:
 
     def abscissas(self, k1: float, k2: float) -> np.ndarray:
         """The loop abscissa α of every scenario at gains (N/m, N s/m), 1/s."""
-        if self._alpha_map is not None:
-            return self._alpha_map.output(np.array([k1, k2], dtype=float))
+        if self.scenario_abscissa is not None:
+            return self.scenario_abscissa.output(np.array([k1, k2], dtype=float))
         return np.array([p.evaluator.abscissa(k1, k2) for p in self.problems])
 
     def solve(
@@ -640,7 +647,10 @@ class RobustProblem:
         points = [fp1]
         if first is not None and last is not None:
             prev = first
-            for j, eps in enumerate(np.linspace(first.travel, L, n)[1:-1], 2):
+            # ε spread between the anchors' worst travels, as for the nominal front: No. N
+            # may stop short of the limit (a semi-active seat's least worst TFE needs less).
+            eps_top = min(last.travel, L)
+            for j, eps in enumerate(np.linspace(first.travel, eps_top, n)[1:-1], 2):
                 t0 = time.perf_counter()
                 starts = [p0.scaled(list(prev.k)), p0.scaled(list(last.k))]
                 res, it = self._point(float(eps), starts)

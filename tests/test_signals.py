@@ -164,8 +164,8 @@ def test_derived_velocity_of_a_sine_has_no_phase_lag(filt):
 
 
 def test_the_zero_crossing_check_sees_a_causal_filter_lag():
-    # the same low-pass run forwards only lags by about 30 ms at 2 Hz: the check above
-    # would fail for it (this keeps that test honest)
+    # the same low-pass run forwards only lags by 20 ms at 2 Hz (the phase of a 4th-order
+    # Butterworth at 20 Hz): the check above would fail for it (this keeps that test honest)
     t = np.arange(1000) / RATE
     x = 5e-3 * np.sin(2 * np.pi * 2.0 * t)
     b, a = sps.butter(4, 20.0, fs=RATE)
@@ -282,23 +282,35 @@ def test_mat_and_csv_versions_give_the_same_parameters(tmp_path):
     data.mkdir()
     recs = {"a": _damper(300, 2.0, 3.0, seed=2), "b": _damper(300, 4.0, 2.0, seed=3)}
     for name, d in recs.items():
-        # CSV: semicolons, a header, mm and kN; MAT: other names, m and N
-        cols = [("time_s", d["t"]), ("stroke_mm", d["x"] * 1e3), ("force_kN", d["F"] / 1e3)]
-        _csv(data / f"{name}.csv", cols, ";", True)
-        sio.savemat(data / f"{name}.mat", {"T": d["t"], "X": d["x"], "Fz": d["F"]})
-    common = 'velocity_filter = { method = "butterworth", cutoff_hz = 30.0 }\n'
-    csv_sig = (
+        # the same data, in mm and kN: a CSV with semicolons and a header, and a MAT file
+        # whose variables carry the header's names (a row, a column and a 1-D vector)
+        cols = {"time_s": d["t"], "stroke_mm": d["x"] * 1e3, "force_kN": d["F"] / 1e3}
+        _csv(data / f"{name}.csv", list(cols.items()), ";", True)
+        sio.savemat(
+            data / f"{name}.mat",
+            {
+                "time_s": cols["time_s"][None, :],
+                "stroke_mm": cols["stroke_mm"][:, None],
+                "force_kN": cols["force_kN"],
+            },
+        )
+    # one [signals] table for both: the format follows the file's extension
+    signals = (
         'columns = { time_s = "t", stroke_mm = "x", force_kN = "F" }\n'
-        'units = { x = "mm", F = "kN" }\n' + common
+        'units = { x = "mm", F = "kN" }\n'
+        'velocity_filter = { method = "butterworth", cutoff_hz = 30.0 }\n'
     )
-    mat_sig = 'columns = { T = "t", X = "x", Fz = "F" }\n' + common
-    results = []
-    for sig, ext in ((csv_sig, "csv"), (mat_sig, "mat")):
+    results, loaded = [], []
+    for ext in ("csv", "mat"):
         recs_text = "".join(
             f'[[records]]\nfile = "{n}.{ext}"\ncurrent = {c}\n' for n, c in (("a", 0.2), ("b", 0.6))
         )
-        study = load_study(_study(tmp_path, sig, recs_text))
-        results.append(fit_records(study, progress=lambda _: None))
+        study = load_study(_study(tmp_path, signals, recs_text))
+        loaded.append(load_records(study))
+        results.append(fit_records(study, loaded[-1], progress=lambda _: None))
+    for r_csv, r_mat in zip(*loaded, strict=True):
+        for attr in ("t", "x", "v", "force"):
+            np.testing.assert_allclose(getattr(r_mat, attr), getattr(r_csv, attr), rtol=1e-14)
     csv_fit, mat_fit = results
     assert csv_fit.converged and mat_fit.converged
     for name, value in csv_fit.parameters.items():

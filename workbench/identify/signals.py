@@ -1114,7 +1114,7 @@ def read_signals(
     else:
         t = t0 + np.arange(n) / target
     info["rate_hz"] = target
-    # input range (checked on the values as measured, in SI)
+    # input range, in SI (linear interpolation keeps u within its measured values)
     u = signals.get("u")
     if u is not None and input_range is not None:
         lo, hi = input_range

@@ -818,6 +818,18 @@ def load_record(study: RecordStudy, spec: RecordSpec) -> MeasuredRecord:
     ``spec.part``); the record is named ``spec.label``. A record with a ``u`` column and
     no declared ``current`` gets the mean of ``u`` as its ``current``.
 
+    Parameters
+    ----------
+    study
+        The study (data root, columns, units, velocity, model).
+    spec
+        One of its records.
+
+    Returns
+    -------
+    MeasuredRecord
+        In SI: time (s), stroke (m), velocity (m/s), force (N), input ``u`` (A, V, Pa).
+
     Raises
     ------
     InputError

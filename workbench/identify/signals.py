@@ -882,7 +882,15 @@ class RecordSignals:
     info: dict[str, Any] = field(default_factory=dict)
 
     def segment(self, keep: np.ndarray, **info: Any) -> RecordSignals:
-        """The samples where ``keep`` is true, with ``info`` added to the log."""
+        """The samples where ``keep`` is true, with ``info`` added to the log.
+
+        Parameters
+        ----------
+        keep
+            Boolean mask over the samples.
+        **info
+            Entries added to :attr:`info` (e.g. ``trim_s``, ``part``).
+        """
 
         def cut(a: np.ndarray | None) -> np.ndarray | None:
             return None if a is None else a[keep]

@@ -2471,7 +2471,19 @@ def fit_records(
     starts.append(("nominal", setup.fixed_values.copy()))
     base_theta = [setup.theta_of(p) for _, p in starts]
     base_obj = [problem.objective(th) for th in base_theta]
-    base = base_theta[int(np.nanargmin(base_obj))]
+    if not np.all(np.isfinite(base_obj)) and np.any(np.isfinite(base_obj)):
+        # a start whose simulation is not finite (e.g. a convex guess outside what the
+        # sub-steps resolve) cannot start Ipopt: drop it
+        for (origin, _), f in zip(starts, base_obj, strict=True):
+            if not np.isfinite(f):
+                say(f"start {origin} dropped: its objective is not finite")
+        keep = [k for k, f in enumerate(base_obj) if np.isfinite(f)]
+        starts = [starts[k] for k in keep]
+        base_theta = [base_theta[k] for k in keep]
+        base_obj = [base_obj[k] for k in keep]
+    base = (
+        base_theta[int(np.nanargmin(base_obj))] if np.any(np.isfinite(base_obj)) else base_theta[-1]
+    )
     rng = np.random.default_rng(opts.seed)
     lo_th, hi_th = setup.lower / setup.scale, setup.upper / setup.scale
     tries = 0
@@ -2501,8 +2513,9 @@ def fit_records(
             th0 = np.clip(setup.theta_of(p0), lbx, ubx)
             f0 = problem.objective(th0)
             sol = solver(x0=th0, lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
-            fk = float(sol["f"])
             st = solver.stats()
+            # the objective at the returned point (a failed run may report a stale f)
+            fk = problem.objective(np.array(sol["x"]).ravel())
             summaries.append(
                 {
                     "start": k,
@@ -2551,12 +2564,15 @@ def fit_records(
     say(f"Ipopt: {status} after {stats['iter_count']} iterations, objective {objective:.6f}")
     # uncertainty: the Gauss–Newton covariance with one residual variance per record
     r, jac = problem.cache.residuals(theta)
-    cov = gauss_newton_covariance(r, jac, [int(m.sum()) for m in fit_masks])
-    se_theta = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     names = setup.names
-    se = {n: None for n in names}
-    for k, idx in enumerate(setup.free):
-        se[names[idx]] = float(se_theta[k] * setup.scale[k])
+    se: dict[str, float | None] = {n: None for n in names}
+    if np.all(np.isfinite(r)) and np.all(np.isfinite(jac)):
+        cov = gauss_newton_covariance(r, jac, [int(m.sum()) for m in fit_masks])
+        se_theta = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        for k, idx in enumerate(setup.free):
+            se[names[idx]] = float(se_theta[k] * setup.scale[k])
+    else:
+        say("no standard errors: the residuals or their Jacobian are not finite")
     # evaluation on every record, and the published reference by the same code
     fixed = setup.fixed
     f_model = simulate_force(element, p_fit, recs, substeps_all, threads, fixed)

@@ -111,3 +111,17 @@ def test_gain_statuses_come_back_as_answers(short_design):
     # Less net stiffness with skyhook: stable, but slower than the 0.3 1/s margin.
     slow = ev(14000.0, -10000.0)
     assert -0.3 < slow.abscissa < 0 and slow.status == "margin"
+
+
+def test_grid_check_of_unstable_gains_writes_plain_json(ideal_front):
+    """Gains that leave the loop unstable have no metrics: None in the JSON, not NaN."""
+    import json
+    import math
+
+    problem, front = ideal_front
+    check = grid_check(problem, front, n=2)  # the corners of the bounds
+    grid = [dict(g) for g in check.grid]
+    grid[0] |= {"status": "unstable", "tfe": math.nan, "travel": math.nan, "travel_rms": math.nan}
+    again = grid_check(_Cached(problem, replace(check, grid=tuple(grid))), front, n=2)
+    assert again.grid[0]["tfe"] is None and again.grid[0]["status"] == "unstable"
+    json.dumps(again.to_json(), allow_nan=False)

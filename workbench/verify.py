@@ -12,6 +12,7 @@ that missed a branch); none beaten is what the issue's done-check asks.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -71,7 +72,8 @@ class GridCheck:
     bounds
         ``{"k1": [lo, hi], "k2": [lo, hi]}`` in N/m and N s/m.
     grid
-        Every grid evaluation: k1, k2, status, tfe, travel (m), travel_rms (m).
+        Every grid evaluation: k1, k2, status, tfe, travel (m), travel_rms (m); the
+        metrics are None where the gains leave the loop unstable (not simulated).
     points
         Each optimal front point's check.
     seconds
@@ -114,6 +116,14 @@ class GridCheck:
     def to_frame(self) -> pd.DataFrame:
         """The grid's evaluations, one row each."""
         return pd.DataFrame(list(self.grid))
+
+
+def _finite(value: float | None) -> float | None:
+    """A metric as a float, or None where it does not exist (unstable gains: NaN)."""
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
 
 
 def grid_check(
@@ -161,9 +171,9 @@ def grid_check(
                     "k1": float(k1),
                     "k2": float(k2),
                     "status": g.status,
-                    "tfe": float(g.tfe),
-                    "travel": float(g.travel),
-                    "travel_rms": float(g.travel_rms),
+                    "tfe": _finite(g.tfe),
+                    "travel": _finite(g.travel),
+                    "travel_rms": _finite(g.travel_rms),
                 }
             )
         say(f"grid check {front.system}: {(i + 1) * n}/{n * n} gain pairs evaluated")
@@ -172,7 +182,7 @@ def grid_check(
     for p in front.points:
         if p.status != "optimal":
             continue
-        feasible = [g for g in ok if g["travel"] <= p.travel]
+        feasible = [g for g in ok if g["travel"] is not None and g["travel"] <= p.travel]
         best = min(feasible, key=lambda g: g["tfe"]) if feasible else None
         adv = None if best is None else 1.0 - best["tfe"] / p.tfe
         checks.append(

@@ -11,6 +11,7 @@ simulator under test.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from workbench.actuators.mr_damper import AlgebraicDamper, BoucWenDamper
+from workbench.identify.model_choice import information_criteria
 from workbench.identify.records import (
     FitOptions,
     MeasuredRecord,
@@ -256,3 +258,25 @@ def test_coil_lag_and_laws_recovered_from_an_on_off_input(lagged_records):
     assert js["records"][1]["input"] == "signal"
     assert js["records"][1]["input_range"] == [0.0, 1.0]
     assert "zero-order hold" in js["integrator"]["scheme"]
+    assert js["integrator"]["step_halving_max_change"] < 1e-5
+
+
+def test_without_the_lag_the_information_criteria_refuse_the_model(lagged_records):
+    # the same records fitted by the damper without a coil lag (the current acts at
+    # once): its residual stays far above the noise, and BIC, despite one parameter
+    # fewer, prefers the lagged model by a wide margin
+    el, truth, recs, floors = lagged_records
+    free = ("alpha_0", "alpha_1", "c1_0")
+    fixed = {n: v for n, v in truth.items() if n not in free and n != "tau_coil"}
+    options = FitOptions(starts=1, warmup=0.1, fixed=fixed, reference=False, threads=2)
+    study = dataclasses.replace(_study(recs, options), name="no_lag")
+    result = fit_records(study, recs, progress=lambda m: None)
+    fit = [r for r in result.records if r.role == "fit"][0]
+    clean, noisy = floors["fit"]
+    mask = fit.t >= 0.1 - 1e-12
+    assert fit.nrmse > 2 * nrmse(clean[mask], noisy[mask])
+    k_lag, k_none, n = 4, 3, int(mask.sum())
+    floor_rss = nrmse(clean[mask], noisy[mask]) ** 2  # what the lagged fit reaches
+    _, bic_lag = information_criteria(floor_rss, n, k_lag)
+    _, bic_none = information_criteria(fit.nrmse**2, n, k_none)
+    assert bic_none - bic_lag > 100

@@ -117,6 +117,7 @@ __all__ = [
     "nrmse",
     "run_study",
     "simulate_force",
+    "record_currents",
     "record_substeps",
 ]
 
@@ -1703,7 +1704,8 @@ def convex_start(
       ``P = c1 α/(c0+c1)``, ``Q = c0 c1/(c0+c1)`` per current and k1, k1 x0 (the tiny κ0
       term is kept at p0). P, Q map back to α, c0, c1 with the ratio c1/c0 of p0, and
       each law's coefficients are fitted to the per-current values (log-linear for an
-      exponential law). β, A, n stay at p0. Not exact, a start.
+      exponential law; a law that would vanish at a record's current keeps p0's
+      coefficients). β, A, n stay at p0. Not exact, a start.
 
     Parameters
     ----------
@@ -1909,8 +1911,14 @@ def _convex_start_bouc_wen(
             coeffs = [float(np.exp(c[0])), float(c[1])]
         else:
             coeffs = list(np.polynomial.polynomial.polyfit(cur, vals, ncoef - 1))
+        trial = out.copy()
         for n, c in zip(coeff_names, coeffs, strict=True):
-            out[ix[n]] = float(np.clip(c, lo[ix[n]], hi[ix[n]]))
+            trial[ix[n]] = float(np.clip(c, lo[ix[n]], hi[ix[n]]))
+        # a law (clipped to its bounds) that vanishes at a record's current would leave
+        # c0 + c1 = 0 there and the simulation undefined: keep p0's law then
+        at = [float(ca.DM(element.law(q, ca.DM(trial), i))) for i in currents]
+        if min(at) > 0:
+            out = trial
     return out
 
 

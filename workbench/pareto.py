@@ -786,6 +786,17 @@ class ParetoProblem:
             starts_last.append(self.scaled([first[0].k1, first[0].k2]))
         last, itn = self._point(self.travel_limit, starts_last)
         fpn = record(n, self.travel_limit, last, itn, t0)
+        if last is not None and self._gap > 0.5 * last[0].travel:
+            # The KS soft maximum is normalised by the travel limit L: where the front's
+            # travels are far below L its over-estimate, about L ln(2 n) / ρ, swamps
+            # them and the ε-points struggle (slow, or infeasible).
+            rho = s.ks_rho * self._gap / (0.1 * last[0].travel)
+            self.progress(
+                f"  warning: the KS soft maximum over-estimates the travel by "
+                f"{self._gap * 1e3:.3g} mm at No. {n} ({last[0].travel * 1e3:.3g} mm): the "
+                f"travels are far below the limit; raise [pareto] ks_rho ({s.ks_rho:g}) to "
+                f"about {float(f'{rho:.2g}'):g}"
+            )
         points = [fp1]
         if first is not None and last is not None:
             prev = first[0]

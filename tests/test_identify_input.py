@@ -280,3 +280,75 @@ def test_without_the_lag_the_information_criteria_refuse_the_model(lagged_record
     _, bic_lag = information_criteria(floor_rss, n, k_lag)
     _, bic_none = information_criteria(fit.nrmse**2, n, k_none)
     assert bic_none - bic_lag > 100
+
+
+def test_on_off_input_column_through_a_lab_file(lagged_records, tmp_path):
+    """The issue's case end to end: one lab file (CSV with a header, stroke in mm, force in
+    kN, the coil current as a column in mA, no velocity column), read by a study's
+    [signals] table, velocity derived from the stroke, the record split into a fit part
+    (first 2 s) and a validation part; the coil lag and the laws are recovered within 3
+    standard errors from the file as they are from the arrays."""
+    from workbench.identify import identify_study
+
+    el, truth, recs, floors = lagged_records
+    t = np.concatenate([recs[0].t, recs[1].t + recs[0].t[-1] + 1 / FS])
+    x = np.concatenate([r.x for r in recs])
+    force = np.concatenate([r.force for r in recs])
+    u = np.concatenate([r.u for r in recs])
+    table = np.column_stack([t, 1e3 * x, 1e-3 * force, 1e3 * u])
+    np.savetxt(
+        tmp_path / "onoff.csv",
+        table,
+        delimiter=";",
+        header="time_s;stroke_mm;force_kN;coil_mA",
+        comments="",
+        fmt="%.9g",
+    )
+    free = ("tau_coil", "alpha_0", "alpha_1", "c1_0")
+    fixed = ", ".join(f"{n} = {float(v)!r}" for n, v in truth.items() if n not in free)
+    start = (
+        f"tau_coil = 0.006, alpha_0 = {float(0.8 * truth['alpha_0'])!r}, "
+        f"alpha_1 = {float(1.25 * truth['alpha_1'])!r}, c1_0 = {float(1.3 * truth['c1_0'])!r}"
+    )
+    (tmp_path / "onoff.toml").write_text(
+        f"""
+model = "bouc_wen_modified"
+data_root = "."
+velocity = "derived"
+starts = 1
+warmup = 0.1
+reference = false
+threads = 2
+fixed = {{ {fixed} }}
+start = {{ {start} }}
+bounds = {{ tau_coil = [1e-3, 0.1] }}
+[model_options]
+coil_lag = true
+[signals]
+delimiter = ";"
+header = true
+columns = {{ time_s = "t", stroke_mm = "x", force_kN = "F", coil_mA = "u" }}
+units = {{ t = "s", x = "mm", F = "kN", u = "mA" }}
+velocity_filter = {{ method = "central" }}
+split = {{ time_s = 2.0 }}
+[[records]]
+file = "onoff.csv"
+"""
+    )
+    result = identify_study(tmp_path / "onoff.toml", out=tmp_path / "out", progress=lambda m: None)
+    assert result.converged, result.status
+    roles = sorted(r.role for r in result.records)
+    assert roles == ["fit", "validate"]
+    for name in free:
+        se = result.standard_errors[name]
+        assert se is not None and abs(result.parameters[name] - truth[name]) < 3 * se, (
+            name,
+            result.parameters[name],
+            truth[name],
+            se,
+        )
+    assert result.parameters["tau_coil"] == pytest.approx(TAU, rel=0.05)
+    validate = next(r for r in result.records if r.role == "validate")
+    clean, noisy = floors["validate"]
+    floor = nrmse(clean[100:], noisy[100:])
+    assert validate.nrmse < 1.1 * floor, (validate.nrmse, floor)

@@ -26,6 +26,7 @@ import os
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -66,6 +67,39 @@ def _evaluation_cost(problem: RobustProblem, repeat: int, rng: np.random.Generat
         best_wall = min(best_wall, time.perf_counter() - t)
         best_cpu = min(best_cpu, time.process_time() - c)
     return best_wall, best_cpu
+
+
+class _Timed:
+    """A callable that adds up the wall time of the calls it passes on."""
+
+    def __init__(self, fn: Any) -> None:
+        self.fn = fn
+        self.seconds = 0.0
+
+    def __call__(self, *args: Any) -> Any:
+        t = time.perf_counter()
+        try:
+            return self.fn(*args)
+        finally:
+            self.seconds += time.perf_counter() - t
+
+
+def _instrument(problem: RobustProblem) -> dict[str, list[_Timed]]:
+    """Time the all-scenario NLP calls, the per-scenario ones and the exact evaluations."""
+    timers: dict[str, list[_Timed]] = {"robust NLP": [], "per-scenario NLP": [], "exact": []}
+    if problem.scenario_metrics is not None:
+        t = _Timed(problem.scenario_metrics.fn)
+        problem.scenario_metrics.fn = t
+        timers["robust NLP"].append(t)
+    for p in problem.problems:
+        t = _Timed(p.shooting.fn)
+        p.shooting.fn = t
+        # Stacked, the per-scenario callbacks serve the robust NLP and the own optima.
+        timers["per-scenario NLP"].append(t)
+        t = _Timed(p.evaluate)
+        p.evaluate = t  # the instance attribute shadows the method for every caller
+        timers["exact"].append(t)
+    return timers
 
 
 def main() -> None:
@@ -112,9 +146,11 @@ def main() -> None:
     fronts = {}
     for label in ("stacked", f"map, {args.threads} threads"):
         problem = problems[label]
+        timers = _instrument(problem)
         t0 = time.perf_counter()
         front = problem.trace()
         seconds = time.perf_counter() - t0
+        spent = {k: sum(t.seconds for t in v) for k, v in timers.items()}
         iters = sum(p.nlp_iterations for p in front.points)
         calls = problem.scenario_metrics.calls if problem.scenario_metrics is not None else None
         own = sum(p.shooting.calls for p in problem.problems)
@@ -122,6 +158,11 @@ def main() -> None:
         print(
             f"{label}: trace {seconds:.1f} s, build {build[label]:.1f} s; {iters} Ipopt "
             f"iterations; evaluations: map {calls}, per-scenario callbacks {own}"
+        )
+        print(
+            "    time in: "
+            + ", ".join(f"{k} {v:.1f} s" for k, v in spent.items())
+            + f", the rest (Ipopt, Python) {seconds - sum(spent.values()):.1f} s"
         )
         for p in front.points:
             print(

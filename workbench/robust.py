@@ -378,13 +378,14 @@ class RobustProblem:
             plant = p.nlp_loop.plant
             m1 = 1.0 / plant.Ba[1, 0]
             pv = parameter_vector(d.body.model, plant.Bs[1, 0] * m1, plant.Bs[1, 1] * m1)
-            mats = sp.function(pv)
-            for name, value in zip(sp.function.name_out(), mats, strict=True):
-                if not np.allclose(np.array(value), getattr(plant, name), rtol=1e-12, atol=0):
-                    raise InputError(
-                        f"occupant {d.body.model.occupant_mass} kg: the parametric plant's "
-                        f"{name} differs from the scenario's own plant"
-                    )
+            mats = dict(zip(sp.function.name_out(), sp.function(pv), strict=True))
+            for loop in (p.nlp_loop, p.margin_loop or p.exact_loop):
+                for name, value in mats.items():
+                    if not np.allclose(np.array(value), getattr(loop.plant, name), rtol=1e-12):
+                        raise InputError(
+                            f"occupant {d.body.model.occupant_mass} kg: the parametric plant's "
+                            f"{name} differs from the scenario's own plant"
+                        )
             columns.append(pv)
         P = np.column_stack(columns)
         self.parameters = P

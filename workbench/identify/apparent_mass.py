@@ -112,6 +112,7 @@ import pandas as pd
 
 from workbench.body import PRESETS, BodyModel, Link, load_body_file
 from workbench.errors import InputError
+from workbench.jsonsafe import json_safe
 
 __all__ = [
     "CURVES",
@@ -940,7 +941,7 @@ class ApparentMassResult:
     def to_json(self) -> dict[str, Any]:
         """Plain data: status, parameters with standard errors, fit measures, study."""
         unit = "kg" if self.study.curve == "apparent_mass" else "1"
-        return _clean(
+        return json_safe(
             {
                 "study": self.study.name,
                 "kind": "apparent_mass",
@@ -1084,19 +1085,6 @@ class ApparentMassResult:
         _plot_response(self, out / "response.png")
         (out / "report.md").write_text(self.report())
         return out
-
-
-def _clean(value: Any) -> Any:
-    """JSON-safe copy: NaN/inf → None, numpy scalars → Python."""
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def _plot_response(result: ApparentMassResult, path: Path) -> None:
@@ -1474,5 +1462,5 @@ def install_body(result: ApparentMassResult, folder: str | os.PathLike[str]) -> 
             "points": int(result.curve.frequency_hz.size),
         },
     }
-    path.write_text(json.dumps(_clean(payload), indent=2) + "\n")
+    path.write_text(json.dumps(json_safe(payload), indent=2) + "\n")
     return path

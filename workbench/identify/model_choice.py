@@ -59,7 +59,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from workbench.errors import InputError, SolverError
@@ -71,6 +70,7 @@ from workbench.identify.records import (
     load_records,
     load_study,
 )
+from workbench.jsonsafe import json_safe
 
 __all__ = [
     "Candidate",
@@ -666,23 +666,11 @@ class ModelChoiceResult:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         self.to_frame().to_csv(out / "model_choice.csv", index=False)
-        (out / "summary.json").write_text(json.dumps(_clean(self.to_json()), indent=2) + "\n")
+        (out / "summary.json").write_text(json.dumps(json_safe(self.to_json()), indent=2) + "\n")
         (out / "report.md").write_text(self.report())
         for s, r in zip(self.scores, self.results, strict=True):
             r.write(out / s.name)
         return out
-
-
-def _clean(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 # -- running -------------------------------------------------------------------------------
@@ -766,5 +754,5 @@ def install_choice(result: ModelChoiceResult, data_dir: str | os.PathLike[str]) 
         "chosen": result.chosen,
         "table": [s.to_json() for s in result.scores],
     }
-    path.write_text(json.dumps(_clean(payload), indent=2) + "\n")
+    path.write_text(json.dumps(json_safe(payload), indent=2) + "\n")
     return path

@@ -97,6 +97,7 @@ from workbench.identify.signals import (
     read_signals,
     split_signals,
 )
+from workbench.jsonsafe import json_safe
 
 __all__ = [
     "MODELS",
@@ -1991,19 +1992,6 @@ def _mean(values: Sequence[float | None]) -> float | None:
     return float(np.mean(vals)) if vals else None
 
 
-def _clean(value: Any) -> Any:
-    """JSON-safe copy: NaN/inf → None, numpy scalars → Python."""
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 @dataclass(frozen=True, eq=False)
 class IdentificationResult:
     """Outcome of a record-based identification.
@@ -2084,7 +2072,7 @@ class IdentificationResult:
         """Plain data: model, status, parameters, records, mean NRMSE and reference."""
         by_role = {role: self.mean_nrmse(role) for role in ("fit", "validate")}
         ref_by_role = {role: self.reference_mean_nrmse(role) for role in ("fit", "validate")}
-        return _clean(
+        return json_safe(
             {
                 "study": self.study,
                 "study_path": self.study_path,
@@ -2762,7 +2750,7 @@ def install_fit(result: IdentificationResult, data_dir: str | os.PathLike[str]) 
         "nrmse_definition": "||F_model - F_meas||_2 / ||F_meas - mean(F_meas)||_2 per record, "
         f"warm-up {result.warmup:g} s excluded (SCIENCE.md §5)",
     }
-    path.write_text(json.dumps(_clean(payload), indent=2) + "\n")
+    path.write_text(json.dumps(json_safe(payload), indent=2) + "\n")
     return path
 
 

@@ -779,6 +779,16 @@ class ParetoProblem:
         first, it1 = self._point(
             self.travel_limit, corners + self.random_starts(s.starts, rng), True
         )
+        if first is not None:
+            # No. 1 is a point of the front, not only the least travel: among the gains
+            # that reach it (travel is flat near its minimum) the least TFE, solved as
+            # the ε-point at ε = that travel from the least-travel answer and the corners.
+            refined, it_r = self._point(
+                first[0].travel, [self.scaled([first[0].k1, first[0].k2]), *corners]
+            )
+            it1 += it_r
+            if refined is not None and refined[0].tfe < first[0].tfe:
+                first = refined
         fp1 = record(1, first[0].travel if first else math.nan, first, it1, t0)
         t0 = time.perf_counter()
         starts_last = self.random_starts(s.starts, rng)
@@ -805,12 +815,20 @@ class ParetoProblem:
             eps_top = min(last[0].travel, self.travel_limit)
             for j, eps in enumerate(np.linspace(first[0].travel, eps_top, n)[1:-1], 2):
                 t0 = time.perf_counter()
-                # Warm starts from both neighbours; fresh random starts only if both fail.
+                # Warm starts from both neighbours; fresh random starts if both fail or
+                # end worse than the previous point, which is feasible here too (its
+                # travel is below this ε). If they all do, that point is the best known
+                # answer at this ε and is reported again (a local optimum of the NLP
+                # does not replace a better known one).
                 starts = [self.scaled([prev.k1, prev.k2]), self.scaled([last[0].k1, last[0].k2])]
                 res, it = self._point(float(eps), starts)
-                if res is None:
-                    res, it2 = self._point(float(eps), self.random_starts(s.starts, rng))
+                if res is None or res[0].tfe > prev.tfe:
+                    again, it2 = self._point(float(eps), self.random_starts(s.starts, rng))
                     it += it2
+                    if again is not None and (res is None or again[0].tfe < res[0].tfe):
+                        res = again
+                    if res is None or res[0].tfe > prev.tfe:
+                        res = (prev, 0)
                 points.append(record(j, float(eps), res, it, t0))
                 if res is not None:
                     prev = res[0]

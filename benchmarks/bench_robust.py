@@ -26,7 +26,6 @@ import os
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -69,37 +68,45 @@ def _evaluation_cost(problem: RobustProblem, repeat: int, rng: np.random.Generat
     return best_wall, best_cpu
 
 
-class _Timed:
-    """A callable that adds up the wall time of the calls it passes on."""
+def _instrument(problem: RobustProblem) -> dict[str, float]:
+    """Time (wall) the robust NLP's evaluations, the scenarios' own optima, the exact ones.
 
-    def __init__(self, fn: Any) -> None:
-        self.fn = fn
-        self.seconds = 0.0
+    The wrappers are instance attributes, which shadow the methods for every caller.
+    """
+    spent = {"robust NLP": 0.0, "own optima": 0.0, "exact (robust)": 0.0}
+    inside_own = [False]
 
-    def __call__(self, *args: Any) -> Any:
-        t = time.perf_counter()
-        try:
-            return self.fn(*args)
-        finally:
-            self.seconds += time.perf_counter() - t
+    def timed(fn, key, skip_in_own=False):
+        def call(*args):
+            t = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                if not (skip_in_own and inside_own[0]):
+                    spent[key] += time.perf_counter() - t
 
+        return call
 
-def _instrument(problem: RobustProblem) -> dict[str, list[_Timed]]:
-    """Time the all-scenario NLP calls, the per-scenario ones and the exact evaluations."""
-    timers: dict[str, list[_Timed]] = {"robust NLP": [], "per-scenario NLP": [], "exact": []}
+    def own(fn):
+        def call(*args):
+            inside_own[0] = True
+            t = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                inside_own[0] = False
+                spent["own optima"] += time.perf_counter() - t
+
+        return call
+
     if problem.scenario_metrics is not None:
-        t = _Timed(problem.scenario_metrics.fn)
-        problem.scenario_metrics.fn = t
-        timers["robust NLP"].append(t)
+        problem.scenario_metrics.fn = timed(problem.scenario_metrics.fn, "robust NLP")
     for p in problem.problems:
-        t = _Timed(p.shooting.fn)
-        p.shooting.fn = t
-        # Stacked, the per-scenario callbacks serve the robust NLP and the own optima.
-        timers["per-scenario NLP"].append(t)
-        t = _Timed(p.evaluate)
-        p.evaluate = t  # the instance attribute shadows the method for every caller
-        timers["exact"].append(t)
-    return timers
+        if problem.scenario_metrics is None:  # stacked: they serve the robust NLP too
+            p.shooting.fn = timed(p.shooting.fn, "robust NLP", skip_in_own=True)
+        p.solve_point = own(p.solve_point)
+    problem.evaluate = timed(problem.evaluate, "exact (robust)")
+    return spent
 
 
 def main() -> None:
@@ -146,11 +153,10 @@ def main() -> None:
     fronts = {}
     for label in ("stacked", f"map, {args.threads} threads"):
         problem = problems[label]
-        timers = _instrument(problem)
+        spent = _instrument(problem)
         t0 = time.perf_counter()
         front = problem.trace()
         seconds = time.perf_counter() - t0
-        spent = {k: sum(t.seconds for t in v) for k, v in timers.items()}
         iters = sum(p.nlp_iterations for p in front.points)
         calls = problem.scenario_metrics.calls if problem.scenario_metrics is not None else None
         own = sum(p.shooting.calls for p in problem.problems)

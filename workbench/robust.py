@@ -29,9 +29,9 @@ times both).
 
 Each scenario's own :class:`workbench.pareto.ParetoProblem` still serves what is per
 scenario by nature: its exact model, on which every answer is re-evaluated (exact
-element, true maximum travel at every sample; with the map, the scenarios on parallel
-threads), and its own optimum at the travel limit, a start of anchor No. N. The outer ε
-correction of the nominal front (the KS over-estimate of the worst travel) is kept.
+element, true maximum travel at every sample), and its own optimum at the travel limit,
+a start of anchor No. N. The outer ε correction of the nominal front (the KS
+over-estimate of the worst travel) is kept.
 """
 
 from __future__ import annotations
@@ -40,7 +40,6 @@ import json
 import math
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -300,7 +299,7 @@ class RobustProblem:
         by side in the NLP (the former form, for comparison).
     threads
         Threads of the ``map`` (``"thread"`` parallelisation; 1 evaluates the scenarios
-        one after another in one call), and of the exact re-evaluation of the scenarios.
+        one after another in one call).
     **overrides
         Pareto settings to override (``points``, ``starts``, …), as
         :meth:`workbench.studies.Design.pareto_problem` takes them.
@@ -364,9 +363,6 @@ class RobustProblem:
         self.parameters: np.ndarray | None = None
         self.scenario_metrics: CachedCallback | None = None
         self.scenario_abscissa: LoopAbscissa | None = None
-        self._pool: ThreadPoolExecutor | None = None
-        if evaluation == "map" and threads > 1 and len(self.problems) > 1:
-            self._pool = ThreadPoolExecutor(min(threads, len(self.problems)), "robust")
         if evaluation == "map":
             self._build_map(scenario_designs(design, self.masses))
         self._build()
@@ -523,14 +519,10 @@ class RobustProblem:
     def evaluate(self, k1: float, k2: float) -> _Answer:
         """Gains (N/m, N s/m) on the exact model of every scenario.
 
-        With the map and more than one thread, the scenarios' exact simulations run on
-        that many Python threads (each scenario its own model; CasADi releases the GIL
-        while it simulates); the numbers are those of one after the other.
+        One scenario after the other: the exact models build their CasADi functions on
+        first use, which is not safe on parallel threads (tried: the process crashed).
         """
-        if self._pool is not None:
-            evs = tuple(self._pool.map(lambda p: p.evaluate(k1, k2), self.problems))
-        else:
-            evs = tuple(p.evaluate(k1, k2) for p in self.problems)
+        evs = tuple(p.evaluate(k1, k2) for p in self.problems)
         self.evaluations += len(evs)
         statuses = {e.status for e in evs}
         status = next(s for s in ("unstable", "margin", "ok") if s in statuses)

@@ -200,6 +200,7 @@ def toml_dumps(doc: dict[str, Any]) -> str:
 
     Examples
     --------
+    >>> import tomllib
     >>> text = toml_dumps({"axis": "x", "body": {"occupant_mass": 55.0}})
     >>> tomllib.loads(text) == {"axis": "x", "body": {"occupant_mass": 55.0}}
     True

@@ -167,3 +167,29 @@ def test_robust_needs_a_preset_and_a_known_objective(tmp_path):
     args = parser.parse_args(["--robust", "masses=55,90"])
     assert parse_robust(args.robust) == (55.0, 90.0) and args.robust_objective == "worst"
     assert math.isfinite(sum(parse_robust(args.robust)))
+
+
+def test_report_shows_the_robust_front_beside_each_occupants_own(traced, tmp_path):
+    """The report's own fronts are each occupant's optimum: no robust point gives an
+    occupant a lower TFE than its own front's least-TFE point (No. N, the least TFE within
+    the travel limit, which every robust point also keeps)."""
+    from workbench.robust import own_fronts, write_robust_report
+
+    design, problem, front = traced
+    own = own_fronts(problem)
+    assert sorted(own) == list(MASSES)
+    for j, m in enumerate(MASSES):
+        best = own[m].points[-1]
+        assert best.status == "optimal" and best.travel <= problem.travel_limit
+        for p in front.points:
+            assert p.travels[j] <= problem.travel_limit
+            assert best.tfe <= p.tfe[j] * (1 + 2e-3), (m, p.point, best.tfe, p.tfe[j])
+    path = write_robust_report(design, front, own, tmp_path)
+    text = path.read_text()
+    assert "robust_ideal.png" in text and (tmp_path / "robust_ideal.png").stat().st_size > 10_000
+    for m in MASSES:
+        assert f"| {m:g} | 3 | {own[m].points[-1].tfe:.3f}" in text
+        data = json.loads((tmp_path / f"robust_own_ideal_{m:g}kg.json").read_text())
+        assert len(data["points"]) == 3
+    worst = front.points[-1]
+    assert f"| {worst.point} | {worst.k1:.0f} | {worst.k2:.0f} | {worst.objective:.3f} |" in text

@@ -278,3 +278,67 @@ def grid_check_figure(check, front, title: str) -> Figure:
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def robust_figure(front, own: dict, title: str) -> Figure:
+    """A robust front beside each occupant's own front (TFE against maximum travel).
+
+    Parameters
+    ----------
+    front
+        :class:`workbench.robust.RobustFront`.
+    own
+        Occupant mass (kg) → that occupant's own :class:`workbench.pareto.Front`.
+    title
+        Figure title.
+    """
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    pts = [p for p in front.points if p.status == "optimal"]
+    for j, m in enumerate(front.masses):
+        color = f"C{j}"
+        fr = own.get(m)
+        if fr is not None:
+            ok = [p for p in fr.points if p.status == "optimal"]
+            ax.plot(
+                [p.travel * 1e3 for p in ok],
+                [p.tfe for p in ok],
+                "-",
+                color=color,
+                lw=1,
+                alpha=0.7,
+                label=f"{m:g} kg: its own front",
+            )
+        ax.plot(
+            [p.travels[j] * 1e3 for p in pts],
+            [p.tfe[j] for p in pts],
+            "o",
+            color=color,
+            ms=4,
+            mfc="none",
+            label=f"{m:g} kg at the robust gains",
+        )
+    ax.plot(
+        [p.travel * 1e3 for p in pts],
+        [p.objective for p in pts],
+        "k-s",
+        ms=5,
+        lw=2,
+        label=f"robust front ({front.objective} TFE, worst travel)",
+    )
+    for p in pts:
+        ax.annotate(
+            str(p.point),
+            (p.travel * 1e3, p.objective),
+            textcoords="offset points",
+            xytext=(4, 4),
+            fontsize=7,
+            color="0.3",
+        )
+    ax.axvline(front.travel_limit * 1e3, color="C3", ls=":", lw=1, label="travel limit")
+    ax.set_xlabel("suspension travel s_t (max |q1 − qs|), mm")
+    ax.set_ylabel("TFE (weighted seat / base), –")
+    ax.set_title(f"{title}: robust {front.system} front over occupants")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    return fig

@@ -66,6 +66,8 @@ __all__ = [
     "scenario_designs",
     "add_robust_arguments",
     "cmd_robust",
+    "own_fronts",
+    "write_robust_report",
 ]
 
 OBJECTIVES = ("worst", "mean")
@@ -684,6 +686,123 @@ class RobustProblem:
 
 
 # -- command line (wired by workbench.cli into `workbench pareto`) ----------------------------
+def own_fronts(problem: RobustProblem, progress: Callable[[str], None] | None = None) -> dict:
+    """Each occupant's own front (its nominal ε-constraint front), for the comparison.
+
+    Parameters
+    ----------
+    problem
+        The robust problem: its scenarios' own ParetoProblems trace the fronts, with the
+        same settings (points, starts, bounds, margin).
+    progress
+        Called with one line per occupant.
+
+    Returns
+    -------
+    dict
+        Occupant mass (kg) → :class:`workbench.pareto.Front`.
+    """
+    say = progress or (lambda _line: None)
+    out = {}
+    for j, (m, p) in enumerate(zip(problem.masses, problem.problems, strict=True), 1):
+        t0 = time.perf_counter()
+        out[m] = p.trace(problem.system)
+        say(
+            f"  own front of the {m:g} kg occupant ({j}/{len(problem.masses)}): "
+            f"{time.perf_counter() - t0:.0f} s"
+        )
+    return out
+
+
+def write_robust_report(design: Design, front: RobustFront, own: dict, out: str | Path) -> Path:
+    """The robust front beside the occupants' own fronts: figure and Markdown report.
+
+    Writes ``robust_<system>.png``, ``robust_<system>.md`` and each own front as
+    ``robust_own_<system>_<mass>kg.json`` to ``out``.
+
+    Parameters
+    ----------
+    design
+        The nominal design.
+    front
+        The robust front.
+    own
+        Occupant mass (kg) → that occupant's own front (:func:`own_fronts`).
+    out
+        Output folder.
+
+    Returns
+    -------
+    Path
+        The report's path.
+    """
+    from workbench import plots
+    from workbench.report import _save, write_json
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tag = front.system
+    for m, fr in own.items():
+        write_json(out / f"robust_own_{tag}_{m:g}kg.json", fr.to_json())
+    _save(plots.robust_figure(front, own, design.name), out / f"robust_{tag}.png")
+    head = " | ".join(f"{m:g} kg TFE / travel, mm" for m in front.masses)
+    rows = []
+    for p in front.points:
+        if p.status != "optimal":
+            rows.append(f"| {p.point} | {p.status} |" + " |" * (3 + len(front.masses)))
+            continue
+        cells = " | ".join(
+            f"{t:.3f} / {s * 1e3:.2f}" for t, s in zip(p.tfe, p.travels, strict=True)
+        )
+        rows.append(
+            f"| {p.point} | {p.k1:.0f} | {p.k2:.0f} | {p.objective:.3f} | "
+            f"{p.travel * 1e3:.2f} | {cells} |"
+        )
+    own_rows = []
+    for m, fr in own.items():
+        ok = [q for q in fr.points if q.status == "optimal"]
+        best = min(ok, key=lambda q: q.tfe) if ok else None
+        worst_here = [p.tfe[front.masses.index(m)] for p in front.points if p.status == "optimal"]
+        price = (
+            f"{(min(worst_here) / best.tfe - 1) * 100:+.1f} %"
+            if best is not None and worst_here
+            else "–"
+        )
+        own_rows.append(
+            f"| {m:g} | {len(ok)} | "
+            + (f"{best.tfe:.3f} at {best.travel * 1e3:.2f} mm" if best else "–")
+            + f" | {price} |"
+        )
+    text = f"""# {design.name}: robust {tag} front over occupants
+
+One set of gains for the occupants {", ".join(f"{m:g}" for m in front.masses)} kg: each
+point minimises the {front.objective} TFE over them with the travel bound ε and the
+stability margin ({front.margin:g} 1/s) kept for every occupant (one NLP over all of
+them), every number re-evaluated on each occupant's exact model. Beside it, each
+occupant's own front: what the gains tuned for that occupant alone would give.
+
+![robust front](robust_{tag}.png)
+
+## The robust front
+
+| No. | k1, N/m | k2, N s/m | {front.objective} TFE | worst travel, mm | {head} |
+|---|---|---|---|---|---|{"---|" * len(front.masses)}
+{chr(10).join(rows)}
+
+## Each occupant's own front
+
+| occupant, kg | points | least TFE (its own No. N) | its best on the robust front |
+|---|---|---|---|
+{chr(10).join(own_rows)}
+
+The last column is the price of one design for all: that occupant's least TFE over
+the robust front's points, relative to the least TFE its own gains reach.
+"""
+    path = out / f"robust_{tag}.md"
+    path.write_text(text)
+    return path
+
+
 def add_robust_arguments(parser: Any) -> None:
     """Add ``--robust masses=…`` and ``--robust-objective`` to the ``pareto`` subparser.
 
@@ -703,6 +822,11 @@ def add_robust_arguments(parser: Any) -> None:
         choices=OBJECTIVES,
         default="worst",
         help="what the robust front minimises over the occupants (default: worst)",
+    )
+    parser.add_argument(
+        "--no-own-fronts",
+        action="store_true",
+        help="with --robust: do not trace each occupant's own front for the report",
     )
 
 
@@ -746,6 +870,11 @@ def cmd_robust(args: Any) -> int:
     out = Path(args.out) if args.out else Path("results") / design.name
     path = front.write(out)
     log.info("wrote %s (%.0f s)", path, front.seconds)
+    if not getattr(args, "no_own_fronts", False):
+        log.info("each occupant's own front, for the comparison")
+        own = own_fronts(problem, progress=log.info)
+        report = write_robust_report(design, front, own, out)
+        log.info("report: %s", report)
     if args.json:
         sys.stdout.write(json.dumps(front.to_json(), indent=2, allow_nan=False) + "\n")
     else:

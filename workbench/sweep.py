@@ -65,13 +65,12 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from datetime import UTC, date, datetime
-from datetime import time as dtime
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from workbench.errors import InputError, WorkbenchError
-from workbench.tomlfile import read_toml
+from workbench.tomlfile import read_toml, toml_dumps
 
 __all__ = [
     "Axis",
@@ -139,83 +138,6 @@ PARETO_COLUMNS = (
     "passive_tfe",
     "passive_travel",
 )
-
-
-# -- a minimal TOML writer -----------------------------------------------------------------
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-def _toml_key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else _toml_string(key)
-
-
-def _toml_string(text: str) -> str:
-    # JSON's escapes are TOML's (\" \\ \n \t \uXXXX); DEL must be escaped in TOML too.
-    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007F")
-
-
-def _toml_value(value: Any, where: str) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)  # shortest repr that reads back to the same float
-    if isinstance(value, str):
-        return _toml_string(value)
-    if isinstance(value, datetime | date | dtime):
-        return value.isoformat()
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_toml_value(v, where) for v in value) + "]"
-    if isinstance(value, dict):
-        items = (f"{_toml_key(str(k))} = {_toml_value(v, where)}" for k, v in value.items())
-        return "{" + ", ".join(items) + "}"
-    raise InputError(f"{where}: {type(value).__name__} {value!r} cannot be written as TOML")
-
-
-def toml_dumps(doc: dict[str, Any]) -> str:
-    """Write a document as TOML text that :mod:`tomllib` reads back to the same dict.
-
-    Top-level values first, then one ``[table]`` per top-level table; anything nested
-    deeper is written as an inline table or array.
-
-    Parameters
-    ----------
-    doc
-        The document (as :func:`tomllib.loads` returns it).
-
-    Returns
-    -------
-    str
-        TOML text.
-
-    Raises
-    ------
-    InputError
-        For a value TOML has no form for (e.g. ``None``).
-
-    Examples
-    --------
-    >>> import tomllib
-    >>> text = toml_dumps({"axis": "x", "body": {"occupant_mass": 55.0}})
-    >>> tomllib.loads(text) == {"axis": "x", "body": {"occupant_mass": 55.0}}
-    True
-    """
-    lines = []
-    tables = []
-    for key, value in doc.items():
-        if isinstance(value, dict):
-            tables.append((key, value))
-        else:
-            lines.append(f"{_toml_key(key)} = {_toml_value(value, key)}")
-    for key, table in tables:
-        lines += ["", f"[{_toml_key(key)}]"]
-        lines += [f"{_toml_key(k)} = {_toml_value(v, f'{key}.{k}')}" for k, v in table.items()]
-    return "\n".join(lines) + "\n"
 
 
 # -- the sweep file ------------------------------------------------------------------------

@@ -71,6 +71,7 @@ from workbench.identify.records import (
     load_study,
 )
 from workbench.jsonsafe import json_safe
+from workbench.tomlfile import toml_dumps
 
 __all__ = [
     "Candidate",
@@ -166,35 +167,6 @@ class ModelChoiceStudy:
                 for c, s in zip(self.candidates, self.studies, strict=True)
             ],
         }
-
-
-def _toml_value(value: Any, where: str, src: str) -> str:
-    """A TOML inline value (the candidate's study is written back for load_study)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v, where, src) for v in value) + "]"
-    if isinstance(value, dict):
-        items = [
-            f"{json.dumps(str(k))} = {_toml_value(v, f'{where}.{k}', src)}"
-            for k, v in value.items()
-        ]
-        return "{ " + ", ".join(items) + " }" if items else "{}"
-    raise InputError(f"key {where!r}: unsupported value {value!r} in a model-choice study", src)
-
-
-def _toml(table: dict[str, Any], src: str) -> str:
-    return "".join(f"{json.dumps(k)} = {_toml_value(v, k, src)}\n" for k, v in table.items())
 
 
 def _candidates(raw: dict[str, Any], src: str) -> list[Candidate]:
@@ -323,7 +295,10 @@ def load_choice_study(
             table.update(cand.keys)
             # the candidate's study, validated by the single-study loader itself
             tmp_path = Path(tmp) / f"{path.stem}-{cand.name}.toml"
-            tmp_path.write_text(_toml(table, src))
+            try:
+                tmp_path.write_text(toml_dumps(table))
+            except InputError as exc:
+                raise InputError(f"a model-choice study key: {exc}", src) from None
             try:
                 study = load_study(tmp_path, data_root=root)
             except InputError as exc:

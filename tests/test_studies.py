@@ -156,3 +156,62 @@ def test_measured_record_as_input(tmp_path):
     s_rec, s_syn = rec.simulate().summary(), design.simulate().summary()
     assert s_rec["tfe"] == pytest.approx(s_syn["tfe"], rel=1e-6)
     assert s_rec["travel"] == pytest.approx(s_syn["travel"], rel=1e-6)
+
+
+def test_force_scale_scales_the_dampers_force_and_ds_leaves_the_passive_damper_out():
+    """seat_x_AT2x [semi-active]: force_scale = 0.1 and ds = 0 (the MR damper replaces the
+    passive damper). At any state the scaled Bouc–Wen and tanh forces are 0.1 × those of
+    the shipped files, with the same hysteresis dynamics (ẏ and ż are invariant when α,
+    c0, c1, k0 scale together); the loop's plant lacks exactly d_s = 1000 N s/m on the
+    seat frame m1 = 30 kg: A[1, 1] and Bs[1] differ by d_s / m1."""
+    import casadi as ca
+    import numpy as np
+
+    from workbench.actuators.registry import load_element
+
+    design = load_design(DESIGNS / "seat_x_AT2x.toml")
+    spec = design.system("semi-active")
+    assert (spec.cs, spec.ds) == (None, 0.0)
+    rng = np.random.default_rng(3)
+    for element, shipped in (
+        (spec.element, "utfsm_mr_damper.json"),
+        (spec.nlp_element, "utfsm_mr_tanh.json"),
+    ):
+        ref = load_element(REPO / "data" / "actuators" / shipped, {"current_max": 1.0})
+        p, q = ca.DM(element.parameter_vector()), ca.DM(ref.parameter_vector())
+        for _ in range(5):
+            s = ca.DM(rng.normal(size=len(element.states)) * 1e-3)
+            u = ca.DM([rng.uniform(0.0, 1.0)])
+            x, v = 0.01 * rng.normal(), 0.1 * rng.normal()
+            f, g = float(element.force(s, u, x, v, p)), float(ref.force(s, u, x, v, q))
+            assert abs(g) > 1.0 and f == pytest.approx(0.1 * g, rel=1e-12)
+            if element.states:
+                fn = ca.Function("ds", [], [element.dynamics(s, u, x, v, p)])
+                gn = ca.Function("ds", [], [ref.dynamics(s, u, x, v, q)])
+                np.testing.assert_allclose(fn()["o0"].full(), gn()["o0"].full(), rtol=1e-12)
+    A, Bs = design.plant().A, design.plant().Bs
+    loop = design.closed_loop("semi-active").plant
+    dA, dB = A - loop.A, Bs - loop.Bs
+    m1 = design.body.model.masses[0]
+    assert m1 == 30.0
+    assert dA[1, 1] == pytest.approx(-1000.0 / m1, rel=1e-12)
+    assert abs(dB).max() == pytest.approx(1000.0 / m1, rel=1e-12)
+    dA[1, 1] = 0.0
+    assert not dA.any()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "match"),
+    [
+        ("force_scale = 0.1 ", "force_scale = -0.1 ", r"\[semi-active\] force_scale"),
+        ("ds = 0.0 ", "ds = -5.0 ", r"\[semi-active\] ds"),
+        ("max_pressure = ", "force_scale = 0.5\nmax_pressure = ", r"force_scale"),
+    ],
+)
+def test_refused_system_options(tmp_path, old, new, match):
+    text = (DESIGNS / "seat_x_AT2x.toml").read_text()
+    assert old in text
+    path = write(tmp_path, text.replace(old, new, 1))
+    with pytest.raises(InputError, match=match) as info:
+        load_design(path)
+    assert str(path) in str(info.value)

@@ -671,6 +671,7 @@ def _system(
     if name == "ideal":
         f_c = sec.number("bandwidth_hz", 10.0, "Hz", 0.0, exclusive=True)
         fmax = sec.number("max_force", 2000.0, "N", 0.0, exclusive=True)
+        sec.finish()
         element = IdealActuator({"f_c": f_c}, max_force=fmax)
         bandwidth = f_c
     else:
@@ -708,24 +709,10 @@ def _system(
         if bandwidth is None:  # the muscle pair: its pressure lag
             tau = float(element.parameter_vector()[element.parameter_names.index("tau")])
             bandwidth = 1.0 / (2 * math.pi * tau)
-        try:
-            ps = ParetoSettings(**settings)
-        except InputError as err:
-            raise InputError(f"[{name}] {err}", str(sec.source)) from None
-        return SystemSpec(
-            name,
-            element,
-            nlp_element,
-            sensor,
-            bandwidth,
-            ps,
-            substeps,
-            source,
-            cs_override,
-            ds_override,
-        )
-    sec.finish()
-    ps = ParetoSettings(**settings)
+    try:
+        ps = ParetoSettings(**settings)
+    except InputError as err:
+        raise InputError(f"[{name}] {err}", str(sec.source)) from None
     return SystemSpec(
         name,
         element,
@@ -751,8 +738,8 @@ def load_design(path: str | Path, element_dir: str | Path | None = None) -> Desi
         A folder of fitted-element files (``<study>.json``, as ``workbench identify
         --install`` writes them) read instead of the design's own ``element`` and
         ``nlp_element`` files of the same name, where it has them: ``workbench run
-        --refit`` uses it for a fresh identification. The files used enter the study's
-        digest.
+        --refit`` uses it for a fresh identification. Every JSON file of the folder
+        enters the study's digest.
 
     Raises
     ------

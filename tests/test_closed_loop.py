@@ -143,3 +143,38 @@ def test_semi_active_bouc_wen_loop_is_resolved_by_its_step():
     a, b = results
     assert a.tfe == pytest.approx(b.tfe, rel=1e-3)
     assert a.travel.max == pytest.approx(b.travel.max, rel=1e-3)
+
+
+def test_loop_abscissa_of_the_passive_seat_is_the_plants_spectral_abscissa():
+    """At rest, the sampled passive loop's step map is RK4 of ẋ = A x: its equivalent
+    abscissa f_s ln|λ| is max Re eig(A) (numpy's eigenvalues of the continuous plant) to
+    RK4's error, (h λ)⁵/120 per step."""
+    from workbench.stability import LoopAbscissa, spectral_abscissa
+
+    plant = build_plant(seated_x_3dof(), 15e3, 1e3)
+    loop = ClosedLoop(plant, FS, "Wd", substeps=1, compiled=False)
+    alpha = LoopAbscissa(loop).value(np.zeros(2))
+    assert alpha == pytest.approx(spectral_abscissa(plant.A), abs=1e-6)
+    assert alpha < -1.0  # the passive seat is stable
+
+
+def test_loop_abscissa_gradient_is_the_central_difference():
+    """dα/dk from the eigenvector formula (wᴴ ∂J/∂k v / (λ wᴴ v)) against central finite
+    differences of α itself, on the ideal actuator's loop of AT1x."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    from workbench.stability import LoopAbscissa
+    from workbench.studies import load_design
+
+    d = load_design(Path(__file__).resolve().parents[1] / "designs" / "seat_x_AT1x.toml")
+    d = replace(d, excitation=replace(d.excitation, duration=20.0, transient=4.0), _motion=None)
+    la = LoopAbscissa(d.closed_loop("ideal"))
+    k = np.array([1000.0, -3000.0])
+    fd = []
+    for j in range(2):
+        step = np.zeros(2)
+        step[j] = 1e-4 * abs(k[j])
+        fd.append((la.value(k + step) - la.value(k - step)) / (2 * step[j]))
+    assert np.all(np.abs(fd) > 1e-5)  # both gains move α here
+    np.testing.assert_allclose(la.gradient(k), fd, rtol=1e-5)

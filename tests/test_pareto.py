@@ -125,3 +125,14 @@ def test_grid_check_of_unstable_gains_writes_plain_json(ideal_front):
     again = grid_check(_Cached(problem, replace(check, grid=tuple(grid))), front, n=2)
     assert again.grid[0]["tfe"] is None and again.grid[0]["status"] == "unstable"
     json.dumps(again.to_json(), allow_nan=False)
+
+
+@pytest.mark.parametrize(
+    ("n", "tolerance", "message"),
+    [(1, 0.01, "--check-grid 1: expected at least 2"), (7, 1.0, "tolerance 1.0: expected 0 <=")],
+)
+def test_grid_check_refuses_a_grid_of_one_and_a_tolerance_of_100_percent(n, tolerance, message):
+    from workbench.errors import InputError
+
+    with pytest.raises(InputError, match=message):
+        grid_check(None, None, n=n, tolerance=tolerance)

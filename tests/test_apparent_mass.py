@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -304,6 +305,11 @@ def test_cli_exit_code_2_on_bad_input(tmp_path, capsys):
         (lambda d: d | {"links": [{"a": 1, "b": 2, "k": 1.0}]}, r"links\[0\].*'k' is unknown"),
         (lambda d: d | {"masses": [30.0, "heavy", 15.0]}, r"masses\[1\]"),
         (lambda d: d | {"masses": [30.0, -40.0, 15.0]}, r"m2 = -40.0 kg"),
+        (lambda d: d | {"occupant_mass": -3.0}, r"occupant_mass = -3.0 kg"),
+        (
+            lambda d: d | {"links": [{"a": 1, "b": 2, "c": 2.5e4, "d": math.inf}]},
+            r"d12 = inf N s/m; expected a finite value >= 0",
+        ),
     ],
 )
 def test_refused_body_files_name_the_key(tmp_path, edit, match):

@@ -97,8 +97,9 @@ class BodyModel:
     Raises
     ------
     InputError
-        For a non-positive mass, a negative coefficient, a link to a mass that does not
-        exist or to itself, a duplicate link, or a mass that is linked to nothing.
+        For a non-positive mass or occupant mass, a negative or non-finite coefficient, a
+        link to a mass that does not exist or to itself, a duplicate link, or a mass that
+        is linked to nothing.
     """
 
     masses: tuple[float, ...]
@@ -118,6 +119,9 @@ class BodyModel:
         for j, m in enumerate(self.masses, start=1):
             if not (math.isfinite(m) and m > 0):
                 raise InputError(f"mass m{j} = {m} kg: a mass must be positive and finite")
+        occupant = self.occupant_mass
+        if occupant is not None and not (math.isfinite(occupant) and occupant > 0):
+            raise InputError(f"occupant_mass = {occupant} kg: it must be positive and finite")
         seen: set[tuple[int, int | None]] = set()
         for link in self.links:
             label = f"link {link.symbol!r}"
@@ -133,7 +137,10 @@ class BodyModel:
                 )
             for what, value, unit in (("c", link.c, "N/m"), ("d", link.d, "N s/m")):
                 if not (math.isfinite(value) and value >= 0):
-                    raise InputError(f"{label}: {what}{link.symbol} = {value} {unit} is negative")
+                    raise InputError(
+                        f"{label}: {what}{link.symbol} = {value} {unit}; expected a finite "
+                        "value >= 0"
+                    )
             key = (
                 (min(link.a, link.b), max(link.a, link.b)) if link.b is not None else (link.a, None)
             )

@@ -18,7 +18,8 @@ with ``choose = "bic"`` (default), ``"aic"`` or a candidate's name, and ``instal
 stem). Every other key (``data_root``, ``columns``, ``units``, ``velocity``, ``signals``,
 ``records``, ``starts``, ``warmup``, ...) is shared by all candidates and means what it
 means in a single study: each candidate's study is the shared keys with its own, and is
-validated by :func:`~workbench.identify.records.load_study` itself, so a model-choice
+validated by :func:`~workbench.identify.records.study_from_table` (what
+:func:`~workbench.identify.records.load_study` uses), so a model-choice
 study accepts exactly what a single study accepts.
 
 Every candidate is fitted by :func:`~workbench.identify.records.fit_records` to the same
@@ -51,7 +52,6 @@ import json
 import math
 import os
 import re
-import tempfile
 import time
 import tomllib
 from collections.abc import Callable, Sequence
@@ -68,10 +68,9 @@ from workbench.identify.records import (
     fit_records,
     install_fit,
     load_records,
-    load_study,
+    study_from_table,
 )
 from workbench.jsonsafe import json_safe
-from workbench.tomlfile import toml_dumps
 
 __all__ = [
     "Candidate",
@@ -239,8 +238,8 @@ def load_choice_study(
         For a missing or malformed file, a ``model`` key (candidates name their
         models), both or neither of ``models`` and ``candidates``, fewer than two
         candidates, a repeated or unsafe name, per-model keys at the top level, an
-        unknown ``choose``, or anything :func:`load_study` refuses in a candidate's
-        study (the message names the candidate).
+        unknown ``choose``, or anything :func:`~workbench.identify.records.load_study`
+        refuses in a candidate's study (the message names the candidate).
     """
     path = Path(path)
     src = str(path)
@@ -281,33 +280,15 @@ def load_choice_study(
             src,
         )
     shared = {k: v for k, v in raw.items() if k not in _CHOICE_KEYS}
-    if data_root is not None:
-        root: Path | None = Path(data_root)
-    elif isinstance(shared.get("data_root"), str):
-        root = (path.parent / shared["data_root"]).resolve()
-    else:
-        root = None  # load_study says what is missing
     studies = []
-    with tempfile.TemporaryDirectory(prefix="workbench_choice_") as tmp:
-        for k, cand in enumerate(candidates):
-            table = dict(shared)
-            table["model"] = cand.model
-            table.update(cand.keys)
-            # the candidate's study, validated by the single-study loader itself
-            tmp_path = Path(tmp) / f"{path.stem}-{cand.name}.toml"
-            try:
-                tmp_path.write_text(toml_dumps(table))
-            except InputError as exc:
-                raise InputError(f"a model-choice study key: {exc}", src) from None
-            try:
-                study = load_study(tmp_path, data_root=root)
-            except InputError as exc:
-                message = str(exc)
-                if exc.source == str(tmp_path):
-                    message = message[len(str(tmp_path)) + 2 :]
-                where = f"candidates[{k}]" if "candidates" in raw else f"models[{k}]"
-                raise InputError(f"candidate {cand.name!r} ({where}): {message}", src) from exc
-            studies.append(dataclasses.replace(study, path=path, name=f"{path.stem}-{cand.name}"))
+    for k, cand in enumerate(candidates):
+        # the candidate's study, validated by the single-study parser itself
+        where = f"candidates[{k}]" if "candidates" in raw else f"models[{k}]"
+        table = {**shared, "model": cand.model, **cand.keys}
+        study = study_from_table(
+            table, path, data_root, source=f"{src} (candidate {cand.name!r}, {where})"
+        )
+        studies.append(dataclasses.replace(study, name=f"{path.stem}-{cand.name}"))
     return ModelChoiceStudy(
         path=path,
         name=path.stem,

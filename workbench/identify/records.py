@@ -118,6 +118,7 @@ __all__ = [
     "nrmse",
     "run_study",
     "simulate_force",
+    "study_from_table",
     "record_currents",
     "record_substeps",
 ]
@@ -469,6 +470,40 @@ def load_study(
             raw = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"not valid TOML: {exc}", src) from exc
+    return study_from_table(raw, path, data_root)
+
+
+def study_from_table(
+    raw: dict[str, Any],
+    path: str | os.PathLike[str],
+    data_root: str | os.PathLike[str] | None = None,
+    source: str | None = None,
+) -> RecordStudy:
+    """Validate a parsed record-based study table (what :func:`load_study` reads).
+
+    Parameters
+    ----------
+    raw
+        The study's TOML table.
+    path
+        The file it came from: its folder anchors a relative ``data_root``, its stem
+        names the study.
+    data_root
+        Folder of the records, overriding the table's ``data_root``.
+    source
+        What error messages name as the source (default: ``path``).
+
+    Returns
+    -------
+    RecordStudy
+
+    Raises
+    ------
+    InputError
+        As :func:`load_study`, naming ``source``.
+    """
+    path = Path(path)
+    src = str(path) if source is None else source
     unknown = set(raw) - set(_TOP_KEYS)
     if unknown:
         raise InputError(

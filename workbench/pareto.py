@@ -55,6 +55,7 @@ from workbench.callbacks import CachedCallback
 from workbench.closed_loop import JIT_OPTIONS, ClosedLoop, Simulation
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation, GainEvaluator
+from workbench.jsonsafe import json_safe
 from workbench.stability import LoopAbscissa
 
 __all__ = [
@@ -193,15 +194,8 @@ class FrontPoint:
     seconds: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
-        """Plain dict with NaN as ``None``."""
-        out = {}
-        for k, v in asdict(self).items():
-            if isinstance(v, float) and not math.isfinite(v):
-                v = None
-            elif isinstance(v, tuple):
-                v = [x if math.isfinite(x) else None for x in v]
-            out[k] = v
-        return out
+        """Plain dict with NaN as ``None`` (:func:`workbench.jsonsafe.json_safe`)."""
+        return json_safe(asdict(self))
 
 
 @dataclass(frozen=True)

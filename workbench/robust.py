@@ -51,6 +51,7 @@ import pandas as pd
 from workbench.callbacks import CachedCallback
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation
+from workbench.jsonsafe import json_safe
 from workbench.pareto import TRAVEL_TOL, ParetoProblem
 from workbench.plant import parameter_vector, symbolic_plant
 from workbench.stability import LoopAbscissa
@@ -183,15 +184,8 @@ class RobustPoint:
     seconds: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
-        """Plain dict, NaN as ``None``."""
-        out = {}
-        for k, v in asdict(self).items():
-            if isinstance(v, float) and not math.isfinite(v):
-                v = None
-            elif isinstance(v, tuple):
-                v = [None if not math.isfinite(x) else x for x in v]
-            out[k] = v
-        return out
+        """Plain dict, NaN as ``None`` (:func:`workbench.jsonsafe.json_safe`)."""
+        return json_safe(asdict(self))
 
 
 @dataclass(frozen=True)

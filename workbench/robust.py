@@ -162,8 +162,10 @@ class RobustPoint:
     tfe, travels, abscissas
         Per scenario: exact TFE, maximum travel, loop abscissa (1/s).
     status
-        ``"optimal"``, ``"infeasible"`` (no start met ε and the margin in every
-        scenario) or ``"failed"`` (an anchor failed: no ε range).
+        ``"optimal"``, ``"infeasible"`` (an anchor: no start met ε and the margin in
+        every scenario) or ``"failed"`` (an anchor failed: no ε range). An ε-point that
+        no start improves on reports the previous point again (its worst travel is
+        within this ε too).
     epsilon
         The travel bound ε, m.
     nlp_iterations, seconds
@@ -653,14 +655,22 @@ class RobustProblem:
             eps_top = min(last.travel, L)
             for j, eps in enumerate(np.linspace(first.travel, eps_top, n)[1:-1], 2):
                 t0 = time.perf_counter()
+                # The nominal front's fall-back (ParetoProblem.trace): warm starts from
+                # both neighbours; fresh random starts if both fail or end worse than the
+                # previous point, which is feasible here too (its worst travel is below
+                # this ε); if they all do, the previous point is the best known answer at
+                # this ε and is reported again (it may be No. 1).
                 starts = [p0.scaled(list(prev.k)), p0.scaled(list(last.k))]
                 res, it = self._point(float(eps), starts)
-                if res is None:
-                    res, it2 = self._point(float(eps), self.random_starts(s.starts, rng))
+                if res is None or res.objective > prev.objective:
+                    again, it2 = self._point(float(eps), self.random_starts(s.starts, rng))
                     it += it2
+                    if again is not None and (res is None or again.objective < res.objective):
+                        res = again
+                    if res is None or res.objective > prev.objective:
+                        res = prev
                 points.append(self._record(j, float(eps), res, it, t0))
-                if res is not None:
-                    prev = res
+                prev = res
         else:
             nan = math.nan
             points += [

@@ -163,6 +163,14 @@ def test_without_the_total_mass_the_fit_says_what_it_cannot_determine(tmp_path):
     assert r.standard_error("c2") > r.value("c2")  # huge, not hidden
     assert r.standard_error("c12") < 0.1 * r.value("c12")  # still determined
     assert "NOT IDENTIFIABLE" in r.report()
+    # install_body refuses it (and, had Ipopt stopped short, the unconverged fit first)
+    converged = dataclasses.replace(r, converged=True, status="Solve_Succeeded")
+    for fit, match in ((converged, "undetermined: .*m2"), (r, "did not converge")):
+        if fit is r and r.converged:
+            continue
+        with pytest.raises(InputError, match=f"body not installed: .*{match}") as info:
+            install_body(fit, tmp_path / "bodies")
+        assert str(STUDY) in str(info.value) and not (tmp_path / "bodies").exists()
 
 
 def test_results_written_and_body_installed(tmp_path, shipped_fit):

@@ -1432,7 +1432,23 @@ def install_body(result: ApparentMassResult, folder: str | os.PathLike[str]) -> 
         d in N s/m; no b for a link to an immovable part), the anchors the fit assumed,
         occupant mass (kg), standard errors, and provenance (study, date, curve, NRMSE,
         Ipopt status).
+
+    Raises
+    ------
+    InputError
+        Naming the study, for a fit that did not converge or that does not determine
+        every free parameter (nothing is written).
     """
+    src = str(result.study.path)
+    if not result.converged:
+        raise InputError(f"body not installed: the fit did not converge ({result.status})", src)
+    if not result.identifiable:
+        raise InputError(
+            "body not installed: the curve does not determine every free parameter "
+            f"(undetermined: {result.null_direction}); fix the total mass (static_mass, "
+            "fix_total_mass) or free fewer parameters",
+            src,
+        )
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{result.study.name}.json"

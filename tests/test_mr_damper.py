@@ -353,3 +353,56 @@ def test_other_forms_take_nominals_from_the_published_laws():
     assert q["alpha_0"] == pytest.approx(line[0])
     assert q["alpha_1"] == pytest.approx(line[1])
     assert q["gamma_0"] == pytest.approx(q["beta_0"])
+
+
+# -- a damper of the same family sized for another load (load_element force_scale) -----------
+@pytest.mark.parametrize(
+    ("model", "options"),
+    [
+        ("bouc_wen_modified", {"forms": {"c1": "exponential", "alpha": "exponential"}}),
+        ("bouc_wen_modified", {"separate_gamma": True, "coil_lag": True}),
+        ("mr_tanh", {"coil_lag": True}),
+    ],
+)
+def test_force_scale_scales_the_force_and_nothing_else(tmp_path, model, options):
+    """F(s, i, x, v) of the scaled file is exactly 0.5 × the unscaled one at any state,
+    with the same state derivative: the exponential laws' rates q1 (1/A) and the coil lag
+    tau_coil (s) stay; a scaled file with a non-number parameter is refused, naming it."""
+    import json
+
+    from workbench.actuators.registry import load_element
+
+    cls = BoucWenDamper if model == "bouc_wen_modified" else AlgebraicDamper
+    nominal = cls(**options)
+    values = dict(zip(nominal.parameter_names, map(float, nominal.parameter_vector()), strict=True))
+    path = tmp_path / "d.json"
+    path.write_text(json.dumps({"model": model, "model_options": options, "parameters": values}))
+    ref, half = load_element(path), load_element(path, {"force_scale": 0.5})
+    p, q = ca.DM(half.parameter_vector()), ca.DM(ref.parameter_vector())
+    kept = {
+        n
+        for n, a, b in zip(ref.parameter_names, q.full().ravel(), p.full().ravel(), strict=True)
+        if a == b
+    }
+    assert "tau_coil" in kept or not options.get("coil_lag")
+    for law, form in options.get("forms", {}).items():
+        assert form != "exponential" or f"{law}_1" in kept
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        s = ca.DM(rng.normal(size=len(ref.states)) * 1e-3)
+        u = ca.DM([rng.uniform(0.0, 1.0)])
+        x, v = 0.01 * rng.normal(), 0.1 * rng.normal()
+        f, g = float(half.force(s, u, x, v, p)), float(ref.force(s, u, x, v, q))
+        assert abs(g) > 1.0 and f == pytest.approx(0.5 * g, rel=1e-12)
+        fn = ca.Function("a", [], [half.dynamics(s, u, x, v, p)])
+        gn = ca.Function("b", [], [ref.dynamics(s, u, x, v, q)])
+        np.testing.assert_allclose(fn()["o0"].full(), gn()["o0"].full(), rtol=1e-12)
+    name = "c0_0" if model == "bouc_wen_modified" else "c_0"
+    path.write_text(
+        json.dumps({"model": model, "model_options": options, "parameters": values | {name: "big"}})
+    )
+    with pytest.raises(InputError, match=rf"parameters.{name}: 'big' is not a number"):
+        load_element(path, {"force_scale": 0.5})
+    for bad in (0.0, -1.0, math.inf):
+        with pytest.raises(InputError, match="force_scale"):
+            load_element(path, {"force_scale": bad})

@@ -76,10 +76,14 @@ def load_element(path: str | Path, options: dict[str, Any] | None = None) -> Con
         if not (math.isfinite(scale) and scale > 0):
             raise InputError(f"force_scale {scale} must be positive", str(path))
         _no_more(opts, path, ("current_max", "force_scale"))
-        values = {
-            k: float(v) * (scale if _scales_force(model, k) else 1.0)
-            for k, v in (data.get("parameters") or {}).items()
-        }
+        values = dict(data.get("parameters") or {})
+        if scale != 1.0:
+            forms = {**getattr(cls, "DEFAULT_FORMS", {}), **(kwargs.get("forms") or {})}
+            for k, v in values.items():
+                if _scales_force(model, k, forms):
+                    if isinstance(v, bool) or not isinstance(v, int | float):
+                        raise InputError(f"parameters.{k}: {v!r} is not a number", str(path))
+                    values[k] = float(v) * scale
         try:
             return cls(values=values, **kwargs)
         except TypeError as err:
@@ -106,15 +110,22 @@ def load_element(path: str | Path, options: dict[str, Any] | None = None) -> Con
     )
 
 
-def _scales_force(model: str, name: str) -> bool:
+def _scales_force(model: str, name: str, forms: dict[str, str]) -> bool:
     """Whether parameter ``name`` carries force, so that scaling it scales the force.
 
     Modified Bouc–Wen: α, c0, c1, k0 and k1 (ẏ is invariant when all of α, k0, c0, c1
-    scale together; F = c1 ẏ + k1 (x − x0) then scales); β, γ, A, n, x0 do not.
-    Algebraic tanh law: every coefficient but β and δ, which shape the tanh.
+    scale together; F = c1 ẏ + k1 (x − x0) then scales); β, γ, A, n, x0 do not. Of a
+    current law q0 exp(q1 i) (``forms``) only q0 scales: q1 is a rate in 1/A.
+    Algebraic tanh law: every coefficient but β and δ, which shape the tanh. The coil
+    lag ``tau_coil`` (s) never scales.
     """
+    if name == "tau_coil":
+        return False
     if model == "bouc_wen_modified":
-        return name.split("_")[0] in ("alpha", "c0", "c1", "k0", "k1")
+        law, _, k = name.partition("_")
+        if law not in ("alpha", "c0", "c1", "k0", "k1"):
+            return False
+        return not (forms.get(law) == "exponential" and k == "1")
     return name not in ("beta", "delta")
 
 

@@ -395,6 +395,14 @@ def test_input_column_read_into_the_record_and_clipped_within_tolerance(tmp_path
     assert rec.u is not None
     assert set(np.unique(rec.u)) == {0.0, 0.8}  # mA to A; -4 uA clipped to 0
     assert rec.current == pytest.approx(0.4)  # no current declared: the mean of u
+    # what reading did reaches the record and its fit: 200 Hz, the 4 x 25 samples at -4 uA
+    assert rec.signals["rate_hz"] == pytest.approx(RATE)
+    assert rec.signals["u_clipped_samples"] == int(np.count_nonzero(current < 0)) == 100
+    study = load_study(tmp_path / "raw.toml")
+    result = fit_records(study, (rec,), progress=lambda _: None)
+    assert result.records[0].to_json()["signals"]["u_clipped_samples"] == 100
+    row = result.to_frame().iloc[0]
+    assert row["rate_hz"] == pytest.approx(RATE) and row["u_clipped_samples"] == 100
     with pytest.raises(InputError, match="signals.units.u.*'bar' is a unit of Pa"):
         load_study(_study(tmp_path, signals.replace('"mA"', '"bar"'), '[[records]]\nfile = "u"\n'))
 

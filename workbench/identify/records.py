@@ -803,6 +803,10 @@ class MeasuredRecord:
     u
         The input as it varies, one value per sample in SI (A, V or Pa), or None when
         the record holds the constant input ``current`` throughout.
+    signals
+        On the raw-signal path, what reading the file did
+        (:attr:`workbench.identify.signals.RecordSignals.info`: rates, time column,
+        resampling, clipped input samples, ...); None on the plain path.
     """
 
     file: str
@@ -815,6 +819,7 @@ class MeasuredRecord:
     force: np.ndarray = field(repr=False)
     v_column: np.ndarray | None = field(default=None, repr=False)
     u: np.ndarray | None = field(default=None, repr=False)
+    signals: dict[str, Any] | None = None
 
 
 def _parse_table(path: Path, ncols: int) -> tuple[np.ndarray, np.ndarray]:
@@ -883,6 +888,7 @@ def load_record(study: RecordStudy, spec: RecordSpec) -> MeasuredRecord:
             str(study.path),
         )
     u = None
+    info = None
     current = spec.current
     if spec.signals is not None:
         channel = make_element(study.model, study.options.model_options, str(study.path)).inputs[0]
@@ -895,7 +901,7 @@ def load_record(study: RecordStudy, spec: RecordSpec) -> MeasuredRecord:
         )
         if spec.part is not None:
             sig = split_signals(sig, spec.signals, str(path))[0 if spec.part == "fit" else 1]
-        t, x, force, v_column, u = sig.t, sig.x, sig.force, sig.v, sig.u
+        t, x, force, v_column, u, info = sig.t, sig.x, sig.force, sig.v, sig.u, sig.info
         v = v_column if study.velocity == "column" else sig.v_derived
         assert v is not None  # load_study requires a v column or a velocity filter
         if current is None:
@@ -925,7 +931,9 @@ def load_record(study: RecordStudy, spec: RecordSpec) -> MeasuredRecord:
     if np.ptp(force) <= 0:
         raise InputError("the force is constant: NRMSE is undefined", str(path))
     assert current is not None
-    return MeasuredRecord(spec.label, spec.role, current, path, t, x, v, force, v_column, u)
+    return MeasuredRecord(
+        spec.label, spec.role, current, path, t, x, v, force, v_column, u, signals=info
+    )
 
 
 def load_records(study: RecordStudy) -> tuple[MeasuredRecord, ...]:
@@ -1984,6 +1992,9 @@ class RecordFit:
     u
         The record's time-varying input (SI) when it has one, else None (not in JSON;
         ``input_range`` gives its extremes).
+    signals
+        How the raw-signal path read the record (:attr:`MeasuredRecord.signals`: rates,
+        time column, resampling, clipped input samples), None on the plain path.
     """
 
     file: str
@@ -2002,6 +2013,7 @@ class RecordFit:
     model: np.ndarray = field(repr=False)
     reference: np.ndarray | None = field(repr=False)
     u: np.ndarray | None = field(default=None, repr=False)
+    signals: dict[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """Plain-data form (no arrays)."""
@@ -2019,6 +2031,7 @@ class RecordFit:
             "input_range": None
             if self.u is None
             else [float(np.min(self.u)), float(np.max(self.u))],
+            "signals": self.signals,
         }
 
 
@@ -2144,8 +2157,16 @@ class IdentificationResult:
         )
 
     def to_frame(self) -> pd.DataFrame:
-        """Per-record table: file, role, current, nrmse, nrmse_reference, samples, ..."""
-        return pd.DataFrame([r.to_json() for r in self.records])
+        """Per-record table: file, role, current, nrmse, nrmse_reference, samples, ...,
+        and on the raw-signal path the record's rate (Hz) and clipped input samples."""
+        rows = []
+        for r in self.records:
+            row = r.to_json()
+            info = row.pop("signals") or {}
+            row["rate_hz"] = info.get("rate_hz")
+            row["u_clipped_samples"] = info.get("u_clipped_samples")
+            rows.append(row)
+        return pd.DataFrame(rows)
 
     def parameter_frame(self) -> pd.DataFrame:
         """Per-parameter table: name, value, unit, standard_error, fixed, reference."""
@@ -2319,6 +2340,14 @@ def _report(result: IdentificationResult) -> str:
         ),
     ]
     lines += _signals_lines(result.spec.get("study", {}))
+    for r in result.records:
+        if r.signals:
+            clipped = r.signals.get("u_clipped_samples")
+            lines.append(
+                f"- {r.file}: {r.signals.get('rate_hz', float('nan')):g} Hz, time: "
+                f"{r.signals.get('time')}"
+                + ("" if not clipped else f"; input clipped to its range at {clipped} samples")
+            )
     for role, label in (
         ("fit", "fit records"),
         ("validate", "validation records"),
@@ -2652,6 +2681,7 @@ def fit_records(
                 f_model[k],
                 f_ref[k],
                 u=rec.u,
+                signals=rec.signals,
             )
         )
     try:

@@ -270,6 +270,10 @@ def _study(tmp_path: Path, edit=lambda s: s, csv: str | None = None) -> Path:
         (lambda s: s.replace("starts = 6", 'free = ["k9"]\nstarts = 6'), "unknown parameter 'k9'"),
         (lambda s: s.replace("m2 = [10.0, 80.0]", "m2 = [0.0, 80.0]"), r"bounds.m2"),
         (lambda s: s.replace("static_mass = 55.0", "static_mass = -1.0"), "static_mass"),
+        (  # bounds m2 10..80, m3 3..40 kg: m2 + m3 = 500 kg is infeasible
+            lambda s: s.replace("static_mass = 55.0", "static_mass = 500.0"),
+            r"static_mass: 500 kg cannot be met .* sum to 13\.\.120 kg",
+        ),
         (lambda s: s.replace('curve = "apparent_mass"', 'curve = "impedance"'), "curve"),
         (lambda s: s.replace('anchors = "cab"', 'anchors = "roof"'), "anchors"),
         (lambda s: s.replace("seed = 0", "seed = 0\ncolour = 1"), "colour: unknown key"),

@@ -494,6 +494,17 @@ def load_study(
         raise _err(src, "static_mass", f"missing; {why} needs the occupant's static mass in kg")
     if fix_total and not any(k.startswith("m") for k in free):
         raise _err(src, "fix_total_mass", "no mass is free: nothing to fix the total with")
+    if fix_total:  # Σ m_j = static_mass must be reachable within the bounds
+        occupant = [f"m{j}" for j in range(2, body.n + 1)]
+        low = sum(bounds[m][0] if m in free else values[m] for m in occupant)
+        high = sum(bounds[m][1] if m in free else values[m] for m in occupant)
+        if not low <= static_mass <= high:
+            raise _err(
+                src,
+                "static_mass",
+                f"{static_mass:g} kg cannot be met with fix_total_mass: within their bounds "
+                f"the occupant's masses m2..m{body.n} sum to {low:g}..{high:g} kg",
+            )
 
     fr = _get(sec, "frequency_range", list, None, src, "[f_min, f_max] in Hz")
     frange: tuple[float, float] | None = None

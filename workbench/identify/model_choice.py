@@ -702,13 +702,14 @@ def install_choice(result: ModelChoiceResult, data_dir: str | os.PathLike[str]) 
     chosen = result.chosen_result()
     if chosen is None:
         raise SolverError(f"{result.study}: no candidate converged; nothing to install")
-    path = install_fit(dataclasses.replace(chosen, study=result.install_as), data_dir)
-    payload = json.loads(path.read_text())
-    payload["model_choice"] = {
+    choice = {
         "study": Path(result.study_path).name,
         "criterion": result.criterion,
         "chosen": result.chosen,
         "table": [s.to_json() for s in result.scores],
     }
-    path.write_text(json.dumps(json_safe(payload), indent=2) + "\n")
-    return path
+    return install_fit(
+        dataclasses.replace(chosen, study=result.install_as),
+        data_dir,
+        extra={"model_choice": choice},
+    )

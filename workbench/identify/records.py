@@ -2772,7 +2772,11 @@ def run_study(
 
 
 # -- installing a fit for designs ---------------------------------------------------------------
-def install_fit(result: IdentificationResult, data_dir: str | os.PathLike[str]) -> Path:
+def install_fit(
+    result: IdentificationResult,
+    data_dir: str | os.PathLike[str],
+    extra: dict[str, Any] | None = None,
+) -> Path:
     """Write a fit where designs can use it without the measured data.
 
     Parameters
@@ -2782,6 +2786,8 @@ def install_fit(result: IdentificationResult, data_dir: str | os.PathLike[str]) 
     data_dir
         The project's ``data`` folder (the file goes to ``data_dir/actuators/``), or the
         ``actuators`` folder itself (a folder named ``actuators`` is used as is).
+    extra
+        Further entries of the file (e.g. a model choice's table), added as given.
 
     Returns
     -------
@@ -2814,6 +2820,7 @@ def install_fit(result: IdentificationResult, data_dir: str | os.PathLike[str]) 
         ],
         "nrmse_definition": "||F_model - F_meas||_2 / ||F_meas - mean(F_meas)||_2 per record, "
         f"warm-up {result.warmup:g} s excluded (SCIENCE.md §5)",
+        **(extra or {}),
     }
     path.write_text(json.dumps(json_safe(payload), indent=2) + "\n")
     return path

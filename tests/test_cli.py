@@ -202,3 +202,26 @@ def test_pareto_refuses_passive_and_bad_bounds(tmp_path):
         cwd=REPO,
     )
     assert proc.returncode == 2 and "lower < upper" in proc.stderr
+
+
+def test_json_text_of_files_and_stdout_is_the_one_conversion(tmp_path, capsys):
+    """``--json`` and the written files share jsonsafe: NaN/inf as null, NumPy and paths plain."""
+    import numpy as np
+
+    from workbench.cli import _print_json
+    from workbench.report import write_json
+
+    obj = {
+        "tfe": np.float64(0.5),
+        "bad": float("nan"),
+        "inf": np.float64(np.inf),
+        "n": np.int64(3),
+        "k": np.array([1.0, 2.0]),
+        "out": tmp_path,
+    }
+    expected = {"tfe": 0.5, "bad": None, "inf": None, "n": 3, "k": [1.0, 2.0], "out": str(tmp_path)}
+    _print_json(obj)
+    out, _ = capsys.readouterr()
+    assert json.loads(out) == expected
+    write_json(tmp_path / "x.json", obj)
+    assert json.loads((tmp_path / "x.json").read_text()) == expected

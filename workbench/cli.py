@@ -9,7 +9,6 @@ mistake (a wrong file, key, unit or value) prints one line naming it and exits w
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import math
 import sys
@@ -32,19 +31,10 @@ def _default_design() -> Path:
 
 
 def _print_json(obj: dict[str, Any]) -> None:
-    sys.stdout.write(json.dumps(obj, indent=2, allow_nan=False, default=_jsonable) + "\n")
+    """The one JSON object of ``--json`` on stdout (:func:`workbench.jsonsafe.json_text`)."""
+    from workbench.jsonsafe import json_text
 
-
-def _jsonable(value: Any) -> Any:
-    import numpy as np
-
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+    sys.stdout.write(json_text(obj) + "\n")
 
 
 def _table(rows: list[tuple[str, str]]) -> str:

@@ -78,6 +78,7 @@ from workbench.actuators.base import ControlElement
 from workbench.closed_loop import Simulation, rk4_step
 from workbench.controller import ControlStrategy, PrimaryController, VelocitySensor
 from workbench.errors import InputError, SolverError
+from workbench.jsonsafe import json_text
 
 __all__ = [
     "RATE_FACTOR",
@@ -881,9 +882,7 @@ def export_controller(
     names = [f"{prefix}.h", f"{prefix}.c", f"{core}.c", f"{core}.h", "README.md"]
     files = {n: hashlib.sha256((out / n).read_bytes()).hexdigest() for n in names}
     meta["files"] = dict(files)
-    (out / "design_point.json").write_text(
-        json.dumps(meta, indent=2, allow_nan=False, default=_plain) + "\n"
-    )
+    (out / "design_point.json").write_text(json_text(meta) + "\n")
     files["design_point.json"] = hashlib.sha256(
         (out / "design_point.json").read_bytes()
     ).hexdigest()
@@ -901,14 +900,6 @@ def export_controller(
         observer_substeps=ctrl.observer_substeps,
         design_point=meta,
     )
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return str(value)
 
 
 # -- the C interface (template around CasADi's generated step) ----------------------------------
@@ -1317,7 +1308,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.json:
         import sys
 
-        sys.stdout.write(json.dumps(result.to_json(), indent=2, allow_nan=False) + "\n")
+        sys.stdout.write(json_text(result.to_json()) + "\n")
     else:
         src = f"point {result.point}" if result.point is not None else "gains given"
         print(

@@ -51,6 +51,7 @@ import pandas as pd
 import scipy.optimize
 
 from workbench.errors import InputError, SolverError
+from workbench.jsonsafe import json_safe
 from workbench.shaping import DEFAULT_ORDER, ShapingFilter, design_shaping_filter
 from workbench.stationary import (
     DEFAULT_BANDWIDTH_HZ,
@@ -115,15 +116,6 @@ def _rows_ok(plant: AugmentedPlant) -> np.ndarray:
     """States of the LQ problem: all but the base weighting filter."""
     drop = set(plant.blocks["wd_base"])
     return np.array([i for i in range(plant.n_states) if i not in drop])
-
-
-def _plain(row: dict[str, Any]) -> dict[str, Any]:
-    """A record with NumPy scalars as Python numbers and NaN as ``None``."""
-    out = {}
-    for k, v in row.items():
-        v = v.item() if isinstance(v, np.generic) else v
-        out[k] = None if isinstance(v, float) and not math.isfinite(v) else v
-    return out
 
 
 def _check_weight(value: Any, key: str) -> float:
@@ -283,7 +275,7 @@ class LqTimeDomain:
             "seed": self.seed,
             "duration_s": self.duration,
             "fs_hz": self.fs,
-            "rows": [_plain(r) for r in self.to_frame().to_dict(orient="records")],
+            "rows": [json_safe(r) for r in self.to_frame().to_dict(orient="records")],
         }
 
 
@@ -467,7 +459,7 @@ class LqCurve:
         runs = self.runs
         points = []
         for i, row in enumerate(frame.drop(columns=k_cols).to_dict(orient="records")):
-            rec = _plain(row)
+            rec = json_safe(row)
             rec["K"] = list(self.points[i].gain)
             if runs is not None and i in runs.rows:
                 rec["tfe"] = rec["tfe_time_domain"]

@@ -8,7 +8,6 @@ later failure loses nothing already computed.
 
 from __future__ import annotations
 
-import json
 import logging
 import platform
 from importlib import metadata
@@ -22,6 +21,7 @@ from workbench import excitation as exc
 from workbench import metrics, plots
 from workbench.closed_loop import Simulation
 from workbench.errors import InputError
+from workbench.jsonsafe import json_text
 from workbench.studies import Design
 
 __all__ = [
@@ -48,16 +48,8 @@ def versions() -> dict[str, str]:
 
 
 def write_json(path: Path, obj: dict[str, Any]) -> None:
-    """Write a JSON file (NaN refused, NumPy scalars converted)."""
-    path.write_text(json.dumps(obj, indent=2, allow_nan=False, default=_plain) + "\n")
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return str(value)
+    """Write a JSON file (:func:`workbench.jsonsafe.json_text`: NaN as null, NumPy as Python)."""
+    path.write_text(json_text(obj) + "\n")
 
 
 def _prepare(out: Path) -> Path:

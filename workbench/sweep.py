@@ -70,6 +70,7 @@ from pathlib import Path
 from typing import Any
 
 from workbench.errors import InputError, WorkbenchError
+from workbench.jsonsafe import json_safe, json_text
 from workbench.tomlfile import read_toml, toml_dumps
 
 __all__ = [
@@ -555,14 +556,6 @@ def _base_names(text: str, spec: dict[str, Any], scratch: Path) -> str:
     return text.replace(str(scratch), spec["design_dir"])
 
 
-def _plain(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if hasattr(value, "item") and not isinstance(value, list | dict | str):
-        return _plain(value.item())  # NumPy scalars
-    return value
-
-
 def _evaluate(design, system: str, gains: list[float] | None) -> tuple[list[dict], str | None]:
     kind = design.suspension.travel_kind
     if system == "passive":
@@ -571,9 +564,9 @@ def _evaluate(design, system: str, gains: list[float] | None) -> tuple[list[dict
             k: s[k] for k in ("tfe", "travel", "travel_rms", "travel_max", "end_stop_contacts")
         }
         row["status"] = "ok"
-        return [{k: _plain(v) for k, v in row.items()}], None
+        return [{k: json_safe(v) for k, v in row.items()}], None
     ev = design.gain_evaluator(system)(*gains)
-    row = {k: _plain(v) for k, v in ev.to_json().items() if k in EVALUATE_COLUMNS}
+    row = {k: json_safe(v) for k, v in ev.to_json().items() if k in EVALUATE_COLUMNS}
     reason = None
     if ev.status == "unstable":
         reason = (
@@ -589,13 +582,13 @@ def _pareto(design, system: str) -> tuple[list[dict], str | None]:
     front = problem.trace(system, passive={k: passive[k] for k in ("tfe", "travel", "travel_rms")})
     rows = []
     for p in front.to_json()["points"]:
-        row = {k: _plain(v) for k, v in p.items() if k in PARETO_COLUMNS}
+        row = {k: json_safe(v) for k, v in p.items() if k in PARETO_COLUMNS}
         for name in ("tfe_spread", "travel_spread"):
             spread = p.get(name) or []
-            row[f"{name}_min"] = _plain(min(spread)) if spread else None
-            row[f"{name}_max"] = _plain(max(spread)) if spread else None
-        row["passive_tfe"] = _plain(passive["tfe"])
-        row["passive_travel"] = _plain(passive["travel"])
+            row[f"{name}_min"] = json_safe(min(spread)) if spread else None
+            row[f"{name}_max"] = json_safe(max(spread)) if spread else None
+        row["passive_tfe"] = json_safe(passive["tfe"])
+        row["passive_travel"] = json_safe(passive["travel"])
         rows.append(dict.fromkeys(PARETO_COLUMNS) | row)
     reason = None
     if not any(r["status"] == "optimal" for r in rows):
@@ -1402,7 +1395,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         progress=log.info,
     )
     if args.json:
-        sys.stdout.write(json.dumps(result.to_json(), indent=2, allow_nan=False) + "\n")
+        sys.stdout.write(json_text(result.to_json()) + "\n")
     else:
         print(
             f"{result.name}: {result.jobs} {result.kind} jobs, {len(result.computed)} computed, "

@@ -47,6 +47,14 @@ def test_evaluate_out_writes_series_summary_and_figures(tmp_path, capsys):
     [
         (["evaluate", "designs/none.toml"], 2, "does not exist"),
         (["evaluate", AT1X, "--system", "rocket"], 2, "system 'rocket'"),
+        # refused before minutes of tracing, not after (0 was silently no check at all)
+        (["pareto", AT1X, "--system", "ideal", "--check-grid", "0"], 2, "--check-grid 0"),
+        (["pareto", AT1X, "--system", "ideal", "--check-grid", "1"], 2, "at least 2"),
+        (
+            ["pareto", AT1X, "--system", "active", "--robust", "masses=60,80", "--check-grid", "5"],
+            2,
+            "does not go with --robust",
+        ),
     ],
 )
 def test_user_mistakes_exit_2_with_one_line_and_no_traceback(argv, code, message):

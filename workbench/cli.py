@@ -162,7 +162,11 @@ def cmd_pareto(args: argparse.Namespace) -> int:
     from workbench.report import write_front
     from workbench.studies import load_design
 
+    if args.check_grid is not None and args.check_grid < 2:  # refused before the trace
+        raise InputError(f"--check-grid {args.check_grid}: expected at least 2 points per gain")
     if getattr(args, "robust", None):
+        if args.check_grid is not None:
+            raise InputError("--check-grid checks one design's front: it does not go with --robust")
         from workbench.robust import cmd_robust
 
         return cmd_robust(args)
@@ -197,7 +201,7 @@ def cmd_pareto(args: argparse.Namespace) -> int:
     path = write_front(design, front, out)
     log.info("wrote %s (%.0f s, %d model evaluations)", path, front.seconds, front.evaluations)
     check = None
-    if args.check_grid:
+    if args.check_grid is not None:
         from workbench.report import write_grid_check
         from workbench.verify import grid_check
 

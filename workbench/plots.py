@@ -13,6 +13,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
 
@@ -126,6 +127,19 @@ def time_history_figure(sim: Simulation, window: float = 20.0) -> Figure:
     return fig
 
 
+def _number_points(ax: Axes, points: list[tuple[int, float, float]], color: str) -> None:
+    """Write each front point's number beside it: ``(number, x, y)`` in the axes' units."""
+    for number, x, y in points:
+        ax.annotate(
+            str(number),
+            (x, y),
+            textcoords="offset points",
+            xytext=(4, 4),
+            fontsize=7,
+            color=color,
+        )
+
+
 def front_figure(
     fronts: Sequence,
     title: str,
@@ -155,15 +169,7 @@ def front_figure(
         x = [p.travel * 1e3 for p in pts]
         y = [p.tfe for p in pts]
         ax.plot(x, y, "-", marker=markers.get(fr.system, "o"), ms=5, label=fr.system)
-        for p in pts:
-            ax.annotate(
-                str(p.point),
-                (p.travel * 1e3, p.tfe),
-                textcoords="offset points",
-                xytext=(4, 4),
-                fontsize=7,
-                color="0.35",
-            )
+        _number_points(ax, [(p.point, p.travel * 1e3, p.tfe) for p in pts], color="0.35")
         passive = passive or fr.passive or None
         travel_limit = travel_limit or fr.travel_limit
     for label, travel, tfe in lq or []:
@@ -325,15 +331,7 @@ def robust_figure(front, own: dict, title: str) -> Figure:
         lw=2,
         label=f"robust front ({front.objective} TFE, worst travel)",
     )
-    for p in pts:
-        ax.annotate(
-            str(p.point),
-            (p.travel * 1e3, p.objective),
-            textcoords="offset points",
-            xytext=(4, 4),
-            fontsize=7,
-            color="0.3",
-        )
+    _number_points(ax, [(p.point, p.travel * 1e3, p.objective) for p in pts], color="0.3")
     ax.axvline(front.travel_limit * 1e3, color="C3", ls=":", lw=1, label="travel limit")
     ax.set_xlabel("suspension travel s_t (max |q1 − qs|), mm")
     ax.set_ylabel("TFE (weighted seat / base), –")

@@ -266,6 +266,10 @@ def _study(tmp_path: Path, edit=lambda s: s, csv: str | None = None) -> Path:
         (lambda s: s.replace('frequency = "Hz"', 'frequency = "kHz"'), r"units.frequency"),
         (lambda s: s.replace('axis = "x"', 'axis = "z"'), r"axis: the study is for axis 'z'"),
         (lambda s: s.replace('preset = "seated_x_3dof"', 'preset = "robot"'), "unknown preset"),
+        (
+            lambda s: s.replace('preset = "seated_x_3dof"', 'preset_file = "nowhere.json"'),
+            r"\[apparent_mass\] preset_file: .*nowhere.json: body file not found",
+        ),
         (lambda s: s.replace("starts = 6", 'free = ["m1"]\nstarts = 6'), "m1 is the rigid seat"),
         (lambda s: s.replace("starts = 6", 'free = ["k9"]\nstarts = 6'), "unknown parameter 'k9'"),
         (lambda s: s.replace("m2 = [10.0, 80.0]", "m2 = [0.0, 80.0]"), r"bounds.m2"),

@@ -305,10 +305,12 @@ def _study_body(sec: dict[str, Any], base: Path, src: str) -> tuple[BodyModel, s
         mass = _positive(mass, src, "occupant_mass", "kg")
     if "preset_file" in sec:
         rel = _get(sec, "preset_file", str, ..., src, "a body file (JSON)")
-        body = load_body_file(base / rel)
         source = str(base / rel)
-        if mass is not None:
-            body = body.scaled(mass)
+        try:
+            body = load_body_file(base / rel)
+            body = body if mass is None else body.scaled(mass)
+        except InputError as err:
+            raise _err(src, "preset_file", str(err)) from None
     else:
         name = _get(sec, "preset", str, ..., src, f"a body preset, one of {sorted(PRESETS)}")
         if name not in PRESETS:

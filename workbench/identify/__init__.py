@@ -98,8 +98,9 @@ def install_fit(result: Any, data_dir: str | os.PathLike[str]) -> Path:
     ----------
     result
         A record-based :class:`IdentificationResult` (written by
-        :func:`workbench.identify.records.install_fit`) or a force-map result (written
-        by ``workbench.identify.force_map.install_fit``).
+        :func:`workbench.identify.records.install_fit`), a model-choice result (its
+        chosen candidate, :func:`workbench.identify.model_choice.install_choice`) or a
+        force-map result (written by ``workbench.identify.force_map.install_fit``).
     data_dir
         The ``data/actuators`` folder (for a record-based fit also the ``data`` folder,
         which gets ``actuators/`` appended).
@@ -107,7 +108,8 @@ def install_fit(result: Any, data_dir: str | os.PathLike[str]) -> Path:
     Returns
     -------
     Path
-        The file written, ``<data_dir>/<study stem>.json``.
+        The file written, ``<data_dir>/<study stem>.json`` (a model choice: its
+        ``install_as``).
     """
     from workbench.identify import model_choice
 

@@ -117,3 +117,25 @@ def test_load_design_without_the_file_in_the_folder_keeps_the_design_file(
     shutil.copy(repo / "data" / "actuators" / "utfsm_mr_tanh.json", folder)
     design = load_design(active_design, folder)
     assert design.systems["active"].source == f"{repo}/data/actuators/dmsp20_muscle.json"
+
+
+def test_a_stored_front_that_is_not_json_is_traced_again(
+    active_design: Path, tmp_path: Path
+) -> None:
+    """A truncated pareto_active.json (a killed run) is traced afresh, without a traceback."""
+    from workbench.pipeline import stored_or_traced_fronts
+
+    text = active_design.read_text() + (
+        "\n[pareto]\nk1 = [-1000000.0, 50000.0]\nk2 = [-100000.0, 10000.0]\npoints = 2\n"
+        "starts = 1\nspread_seeds = 1\n"
+    )
+    active_design.write_text(text.replace("duration = 20.0", "duration = 12.0"))
+    design = load_design(active_design)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "pareto_active.json").write_text('{"system": "active", "points": [')
+    fronts = stored_or_traced_fronts(design, out)
+    stored = json.loads((out / "pareto_active.json").read_text())  # written anew, whole
+    assert stored["study"]["digest"] == design.digest()
+    assert [p["point"] for p in fronts["active"]["points"]] == [1, 2]
+    assert fronts["active"]["points"] == stored["points"]

@@ -113,7 +113,8 @@ def stored_or_traced_fronts(
     """Fronts of the design's semi-active and active systems: stored or freshly traced.
 
     A front stored in ``out/pareto_<system>.json`` is used when it was traced from the
-    same resolved study (same digest); otherwise (or with ``refresh``) it is traced.
+    same resolved study (same digest); otherwise (or with ``refresh``, or when the file
+    is not a readable front) it is traced, and the file written anew.
     """
     import json
 
@@ -123,8 +124,15 @@ def stored_or_traced_fronts(
     for system in systems:
         path = out / f"pareto_{system}.json"
         if path.is_file() and not refresh:
-            data = json.loads(path.read_text())
-            if data.get("study", {}).get("digest") == design.digest():
+            try:
+                data = json.loads(path.read_text())
+            except ValueError as err:  # also a file that is not UTF-8
+                log.warning(
+                    "the stored %s front %s is not JSON (%s): tracing it", system, path, err
+                )
+                data = None
+            study = data.get("study") if isinstance(data, dict) else None
+            if isinstance(study, dict) and study.get("digest") == design.digest():
                 log.info("using the stored %s front %s", system, path)
                 fronts[system] = data
                 continue

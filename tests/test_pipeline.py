@@ -139,3 +139,35 @@ def test_a_stored_front_that_is_not_json_is_traced_again(
     assert stored["study"]["digest"] == design.digest()
     assert [p["point"] for p in fronts["active"]["points"]] == [1, 2]
     assert fronts["active"]["points"] == stored["points"]
+
+
+def test_a_worker_that_dies_is_a_solver_error_naming_the_front(
+    active_design: Path, tmp_path: Path
+) -> None:
+    """A front's worker killed mid-trace (SIGKILL): SolverError (exit 1), not a traceback."""
+    import multiprocessing
+    import os
+    import signal
+    import threading
+    import time
+
+    from workbench.errors import SolverError
+    from workbench.pipeline import trace_fronts
+
+    design = load_design(active_design)
+
+    def kill_the_worker() -> None:
+        for _ in range(600):
+            children = multiprocessing.active_children()
+            if children:
+                time.sleep(0.5)
+                os.kill(children[0].pid, signal.SIGKILL)
+                return
+            time.sleep(0.05)
+
+    killer = threading.Thread(target=kill_the_worker)
+    killer.start()
+    with pytest.raises(SolverError, match="the active front died") as err:
+        trace_fronts(design, ["active"], tmp_path, workers=2)
+    killer.join()
+    assert "none" in str(err.value) and not (tmp_path / "pareto_active.json").exists()

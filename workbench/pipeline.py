@@ -18,6 +18,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -102,7 +103,14 @@ def trace_fronts(
         }
         for fut in as_completed(futures):
             system = futures[fut]
-            results[system] = fut.result()
+            try:
+                results[system] = fut.result()
+            except BrokenProcessPool as err:  # a worker died (killed, crashed in C++)
+                done = [f"pareto_{s}.json" for s in results] or ["none"]
+                raise SolverError(
+                    f"the worker tracing the {system} front died ({err}); fronts already "
+                    f"written to {out}: {', '.join(done)}"
+                ) from None
             log.info("%s front done", system)
     return results
 

@@ -133,6 +133,15 @@ def test_missing_study_and_bad_toml(tmp_path):
         load_study(bad)
 
 
+def test_fewer_samples_than_free_parameters_are_refused(tmp_path):
+    # 6 samples, the 8 free parameters of mr_tanh's defaults: any fit would be exact
+    (tmp_path / "data").mkdir()
+    _sine_record(tmp_path / "data" / "a.txt", n=6)
+    study = load_study(_write(tmp_path, _study_text("mr_tanh", [("a.txt", 0.5, "fit")])))
+    with pytest.raises(InputError, match="study.toml.*6 evaluated samples.*8 free parameters"):
+        fit_records(study, progress=lambda m: None)
+
+
 # -- the published fit, the integrator ------------------------------------------------------
 @pytest.fixture(scope="module")
 def utfsm(shared_data, repo):

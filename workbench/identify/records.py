@@ -2480,6 +2480,11 @@ def fit_records(
     -------
     IdentificationResult
         Also when Ipopt did not converge (then ``converged`` is False).
+
+    Raises
+    ------
+    InputError
+        When the fit records have no more evaluated samples than free parameters.
     """
     say = progress or log.info
     t_start = time.perf_counter()
@@ -2494,6 +2499,15 @@ def fit_records(
     fit_idx = [k for k, r in enumerate(recs) if r.role == "fit"]
     fit_recs = [recs[k] for k in fit_idx]
     fit_masks = [masks[k] for k in fit_idx]
+    n_fit = int(sum(np.count_nonzero(m) for m in fit_masks))
+    if n_fit <= len(setup.free):
+        # as many parameters as samples: any fit is exact and its standard errors are 0
+        raise InputError(
+            f"the fit records have {n_fit} evaluated samples (warm-up {opts.warmup:g} s left "
+            f"out) for {len(setup.free)} free parameters; expected more samples than "
+            "free parameters (longer records, a shorter warm-up, or fewer free parameters)",
+            src,
+        )
     substeps_all = [record_substeps(element, r, opts, setup.fixed_values) for r in recs]
     fit_sub = [substeps_all[k] for k in fit_idx]
     say(

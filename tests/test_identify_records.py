@@ -140,6 +140,9 @@ def test_fewer_samples_than_free_parameters_are_refused(tmp_path):
     study = load_study(_write(tmp_path, _study_text("mr_tanh", [("a.txt", 0.5, "fit")])))
     with pytest.raises(InputError, match="study.toml.*6 evaluated samples.*8 free parameters"):
         fit_records(study, progress=lambda m: None)
+    long = dataclasses.replace(study, options=dataclasses.replace(study.options, warmup=0.02))
+    with pytest.raises(InputError, match="study.toml.*key 'warmup' = 0.02 s.*a.txt"):
+        fit_records(long, progress=lambda m: None)  # 6 samples at 5 ms: 2 left
 
 
 # -- the published fit, the integrator ------------------------------------------------------

@@ -941,12 +941,13 @@ def load_records(study: RecordStudy) -> tuple[MeasuredRecord, ...]:
     return tuple(load_record(study, spec) for spec in study.records)
 
 
-def _mask(rec: MeasuredRecord, warmup: float) -> np.ndarray:
+def _mask(rec: MeasuredRecord, warmup: float, source: str | None = None) -> np.ndarray:
     mask = rec.t >= rec.t[0] + warmup - 1e-12
     if mask.sum() < 3:
         raise InputError(
-            f"warm-up {warmup} s leaves fewer than 3 samples of {rec.file} "
-            f"(record lasts {rec.t[-1] - rec.t[0]:.3f} s)"
+            f"key 'warmup' = {warmup:g} s leaves fewer than 3 samples of {rec.file} "
+            f"(record lasts {rec.t[-1] - rec.t[0]:.3f} s)",
+            source,
         )
     return mask
 
@@ -2494,7 +2495,7 @@ def fit_records(
     element = make_element(study.model, opts.model_options, src)
     driven = any(_input_varies(r) for r in recs if r.role == "fit")
     setup = _setup(element, study.model, opts, src, driven)
-    masks = [_mask(r, opts.warmup) for r in recs]
+    masks = [_mask(r, opts.warmup, src) for r in recs]
     threads = opts.threads or os.cpu_count() or 1
     fit_idx = [k for k, r in enumerate(recs) if r.role == "fit"]
     fit_recs = [recs[k] for k in fit_idx]

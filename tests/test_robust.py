@@ -90,6 +90,23 @@ def test_no_neighbouring_gains_do_better_in_the_worst_case(traced):
             assert not (feasible and ans.objective < last.objective * (1 - 1e-3)), (d1, d2)
 
 
+def test_no_neighbouring_gains_do_better_at_no_1s_worst_travel(traced):
+    """No. 1 is a point of the front: no gains around it reach its worst travel (or less)
+    with a lower worst TFE, the same check as the nominal front's No. 1 refinement."""
+    _, problem, front = traced
+    first = front.points[0]
+    p0 = problem.problems[0]
+    xi = p0.scaled([first.k1, first.k2])
+    for d1 in (-0.01, 0.0, 0.01):
+        for d2 in (-0.01, 0.0, 0.01):
+            if d1 == d2 == 0.0:
+                continue
+            k = p0.gains(np.clip(xi + [d1, d2], 0.0, 1.0))
+            ans = problem.evaluate(float(k[0]), float(k[1]))
+            feasible = ans.status == "ok" and ans.travel <= first.travel
+            assert not (feasible and ans.objective < first.objective * (1 - 1e-3)), (d1, d2)
+
+
 def test_one_map_reproduces_every_scenarios_own_functions(traced):
     """The mapped parametric model = each scenario's own compiled model, values and slopes."""
     _, problem, _ = traced

@@ -10,9 +10,9 @@ paper §5.2, eqs 5.17–5.18, made robust):
     s.t.   s_t,s(k) ≤ ε  and  α_s(k) ≤ −σ_min   for every scenario s,
 
 the worst case written as an epigraph (min t s.t. TFE_s(k) ≤ t for every s), so that
-the NLP stays smooth. Anchor No. 1 is the least worst-case travel, No. N the least
-objective with every scenario's travel within the design's limit; ε is spread between
-their worst travels.
+the NLP stays smooth. Anchor No. 1 is the least objective at the least worst-case
+travel, No. N the least objective with every scenario's travel within the design's
+limit; ε is spread between their worst travels.
 
 The scenarios are a parameter of one model: the NLP's closed loop is built once with
 its plant as expressions of the plant parameter vector p (masses, the body's springs
@@ -152,7 +152,8 @@ class RobustPoint:
     Attributes
     ----------
     point
-        Point number, 1 (least worst-case travel) to N (least objective at the limit).
+        Point number, 1 (least worst-case travel; the least objective there) to N
+        (least objective at the limit).
     k1, k2
         The gains, the same for every scenario.
     objective
@@ -631,6 +632,14 @@ class RobustProblem:
         p0 = self.problems[0]
         t0 = time.perf_counter()
         first, it1 = self._point(L, self.random_starts(s.starts, rng), least_travel=True)
+        if first is not None:
+            # As the nominal front's No. 1 (ParetoProblem.trace): among the gains that
+            # reach the least worst travel (flat near its minimum) the least objective,
+            # the ε-point at ε = that travel from the least-travel answer.
+            refined, it_r = self._point(first.travel, [p0.scaled(list(first.k))])
+            it1 += it_r
+            if refined is not None and refined.objective < first.objective:
+                first = refined
         fp1 = self._record(1, first.travel if first else math.nan, first, it1, t0)
         t0 = time.perf_counter()
         starts_last = self.random_starts(s.starts, rng)

@@ -60,6 +60,11 @@ def test_every_point_keeps_travel_and_margin_in_every_scenario(traced):
     assert travels == sorted(travels) and front.points[-1].epsilon == 0.025
     tfes = [p.objective for p in front.points]
     assert tfes == sorted(tfes, reverse=True)  # more travel buys a lower worst TFE
+    # ... strictly: No. 2 (ε 11.1 mm) is not No. 1 again (worst TFE 1.053 at 0.50 mm).
+    # Ipopt from three seeded random starts converges at ε 11.1 mm to worst TFE 0.463
+    # (exact model, 10.7 mm); the warm starts from the anchors stop at max_iter.
+    assert tfes[0] > tfes[1] > tfes[2]
+    assert tfes[1] < 0.5 * tfes[0]
 
 
 def test_reported_numbers_are_each_scenarios_exact_model(traced):

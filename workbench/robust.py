@@ -665,13 +665,15 @@ class RobustProblem:
             for j, eps in enumerate(np.linspace(first.travel, eps_top, n)[1:-1], 2):
                 t0 = time.perf_counter()
                 # The nominal front's fall-back (ParetoProblem.trace): warm starts from
-                # both neighbours; fresh random starts if both fail or end worse than the
-                # previous point, which is feasible here too (its worst travel is below
-                # this ε); if they all do, the previous point is the best known answer at
-                # this ε and is reported again (it may be No. 1).
+                # both neighbours; fresh random starts if both fail or end no better than
+                # the previous point, which is feasible here too (its worst travel is
+                # below this ε) and, as a start, competes (an answer no better is that
+                # point itself: the warm-started NLPs may stop at max_iter far from a
+                # solution); if they all do, the previous point is the best known answer
+                # at this ε and is reported again.
                 starts = [p0.scaled(list(prev.k)), p0.scaled(list(last.k))]
                 res, it = self._point(float(eps), starts)
-                if res is None or res.objective > prev.objective:
+                if res is None or res.objective >= prev.objective:
                     again, it2 = self._point(float(eps), self.random_starts(s.starts, rng))
                     it += it2
                     if again is not None and (res is None or again.objective < res.objective):

@@ -416,6 +416,9 @@ def test_v73_mat_file_is_refused_clearly(tmp_path):
     with pytest.raises(InputError, match="v7.3 \\(HDF5\\)") as info:
         read_signals(path, spec)
     assert "new.mat" in str(info.value)
+    path.write_bytes(b"")  # an empty (truncated) file: scipy's MatReadError, named here
+    with pytest.raises(InputError, match="new.mat: not a readable MAT file"):
+        read_signals(path, spec)
 
 
 # -- the UTFSM records read raw --------------------------------------------------------------

@@ -739,7 +739,7 @@ def read_mat(path: str | Path, names: list[str] | tuple[str, ...]) -> dict[str, 
             "MAT file v7.3 (HDF5) is not read; save it with `save(..., '-v7')` in MATLAB or as CSV",
             src,
         ) from exc
-    except (ValueError, OSError, TypeError) as exc:
+    except (ValueError, OSError, TypeError, sio.matlab.MatReadError) as exc:
         raise InputError(f"not a readable MAT file: {exc}", src) from exc
     present = sorted(k for k in content if not k.startswith("__"))
     out = {}

@@ -79,37 +79,24 @@ def test_reported_numbers_are_each_scenarios_exact_model(traced):
             assert (ev.tfe, ev.travel) == (p.tfe[j], p.travels[j])
 
 
-def test_no_neighbouring_gains_do_better_in_the_worst_case(traced):
-    """Local optimality of No. N: no gains around it keep every constraint with less TFE."""
+@pytest.mark.parametrize("no", [1, 3])
+def test_no_neighbouring_gains_do_better_in_the_worst_case(traced, no):
+    """Local optimality of No. 1 and No. N: no gains around the point keep every
+    constraint (No. N: the travel limit; No. 1: its own worst travel, the least there is)
+    with a lower worst TFE."""
     _, problem, front = traced
-    last = front.points[-1]
+    point = front.points[no - 1]
+    bound = problem.travel_limit if no == len(front.points) else point.travel
     p0 = problem.problems[0]
-    xi = p0.scaled([last.k1, last.k2])
+    xi = p0.scaled([point.k1, point.k2])
     for d1 in (-0.01, 0.0, 0.01):
         for d2 in (-0.01, 0.0, 0.01):
             if d1 == d2 == 0.0:
                 continue
             k = p0.gains(np.clip(xi + [d1, d2], 0.0, 1.0))
             ans = problem.evaluate(float(k[0]), float(k[1]))
-            feasible = ans.status == "ok" and ans.travel <= problem.travel_limit
-            assert not (feasible and ans.objective < last.objective * (1 - 1e-3)), (d1, d2)
-
-
-def test_no_neighbouring_gains_do_better_at_no_1s_worst_travel(traced):
-    """No. 1 is a point of the front: no gains around it reach its worst travel (or less)
-    with a lower worst TFE, the same check as the nominal front's No. 1 refinement."""
-    _, problem, front = traced
-    first = front.points[0]
-    p0 = problem.problems[0]
-    xi = p0.scaled([first.k1, first.k2])
-    for d1 in (-0.01, 0.0, 0.01):
-        for d2 in (-0.01, 0.0, 0.01):
-            if d1 == d2 == 0.0:
-                continue
-            k = p0.gains(np.clip(xi + [d1, d2], 0.0, 1.0))
-            ans = problem.evaluate(float(k[0]), float(k[1]))
-            feasible = ans.status == "ok" and ans.travel <= first.travel
-            assert not (feasible and ans.objective < first.objective * (1 - 1e-3)), (d1, d2)
+            feasible = ans.status == "ok" and ans.travel <= bound
+            assert not (feasible and ans.objective < point.objective * (1 - 1e-3)), (d1, d2)
 
 
 def test_one_map_reproduces_every_scenarios_own_functions(traced):

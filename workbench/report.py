@@ -195,11 +195,13 @@ def write_run_report(
     dict
         The comparison as JSON, with the report's path.
     """
-    from workbench.compare import compare, write_comparison
+    from workbench.compare import compare, pick_point, write_comparison
     from workbench.pareto import Front
 
     order = ("semi-active", "active", "ideal")
     objs = {s: Front.from_json(fronts[s]) for s in order if s in fronts}
+    for fr in objs.values():  # a point not on a front is refused before the LQ baseline
+        pick_point(fr, point)
     if lq is None and design.excitation.spectrum is not None:
         from workbench.compare import lq_baseline
 

@@ -178,3 +178,8 @@ def test_loop_abscissa_gradient_is_the_central_difference():
         fd.append((la.value(k + step) - la.value(k - step)) / (2 * step[j]))
     assert np.all(np.abs(fd) > 1e-5)  # both gains move α here
     np.testing.assert_allclose(la.gradient(k), fd, rtol=1e-5)
+    # Gains so large that the linearisation overflows: α is inf, its gradient zero
+    # (no eigen-solver error inside an Ipopt callback).
+    huge = np.array([1e308, -1e308])
+    assert la.value(huge) == np.inf
+    np.testing.assert_array_equal(la.gradient(huge), [0.0, 0.0])

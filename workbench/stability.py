@@ -172,7 +172,10 @@ class LoopAbscissa(JacobianCallback):
         return np.array(out)
 
     def jacobian(self, k: np.ndarray) -> np.ndarray:
-        """dα/dk of every scenario (S × 2) at the eigenvalue of largest modulus."""
+        """dα/dk of every scenario (S × 2) at the eigenvalue of largest modulus.
+
+        Zero where α is ``inf`` (non-finite gains or map, see :meth:`output`).
+        """
         import scipy.linalg
 
         k = np.asarray(k, dtype=float).ravel()
@@ -180,6 +183,9 @@ class LoopAbscissa(JacobianCallback):
             return np.zeros((self.count, 2))
         rows = []
         for J, dJ in zip(*self._matrices(k), strict=True):
+            if not (np.all(np.isfinite(J)) and np.all(np.isfinite(dJ))):
+                rows.append([0.0, 0.0])
+                continue
             lam, wl, vr = scipy.linalg.eig(J, left=True, right=True)
             i = int(np.argmax(np.abs(lam)))
             v, w, li = vr[:, i], wl[:, i], lam[i]

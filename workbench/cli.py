@@ -328,16 +328,7 @@ def _identify_body(args: argparse.Namespace, study: Path, out: Path, result: Any
     """The end of ``identify`` for a body fitted to an apparent-mass curve."""
     from workbench.identify.apparent_mass import install_body
 
-    if args.install:
-        if not result.converged:
-            raise InputError("--install refused: the fit did not converge", str(study))
-        if not result.identifiable:
-            raise InputError(
-                "--install refused: the curve does not determine every free parameter "
-                f"(undetermined: {result.null_direction}); fix the total mass "
-                "(static_mass, fix_total_mass) or free fewer parameters",
-                str(study),
-            )
+    if args.install:  # install_body refuses a fit that did not converge or is undetermined
         target = install_body(result, REPO / "data" / "bodies")
         log.info("installed the body as %s (a design names it in [body] preset_file)", target)
     if args.json:

@@ -233,7 +233,7 @@ def compare(
 def write_comparison(design: Design, comp: Comparison, out: Path) -> dict[str, Path]:
     """Write the comparison's table (CSV), JSON and figures; returns the paths."""
     from workbench import plots
-    from workbench.report import _save, input_band, input_comparison, write_json
+    from workbench.report import input_band, input_comparison, save_figure, write_json
 
     out.mkdir(parents=True, exist_ok=True)
     paths = {
@@ -258,7 +258,7 @@ def write_comparison(design: Design, comp: Comparison, out: Path) -> dict[str, P
                 )
             )
     passive = comp.rows["passive"]
-    _save(
+    save_figure(
         plots.front_figure(
             list(comp.fronts.values()),
             f"{design.name}: Pareto fronts",
@@ -275,12 +275,12 @@ def write_comparison(design: Design, comp: Comparison, out: Path) -> dict[str, P
         (f"{s}" + (f" (No. {r.point})" if r.point else ""), comp.transmissibility[s])
         for s, r in comp.rows.items()
     ]
-    _save(
+    save_figure(
         plots.transmissibility_figure(labels, f"{design.name}: seat / base acceleration", f_range),
         paths["transmissibility"],
     )
     if comp.steps:
-        _save(
+        save_figure(
             plots.step_figure(comp.steps, f"{design.name}: base displacement step"), paths["step"]
         )
     return paths

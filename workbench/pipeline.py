@@ -230,10 +230,10 @@ def refit_elements(
             result = identify_study(
                 study, data_root=data_root, out=out / "refit" / study.stem, progress=log.info
             )
-        except InputError as err:
-            raise InputError(
-                f"--refit needs the measured data of {study.name}: {err}", str(study)
-            ) from None
+        except InputError as err:  # the message names the study file already
+            missing = "not found" in str(err) or "does not exist" in str(err)
+            lead = f"--refit needs the measured data of {study.name}" if missing else "--refit"
+            raise InputError(f"{lead}: {err}") from None
         if not getattr(result, "converged", True):
             raise SolverError(
                 f"--refit: the fit of {study.name} did not converge (status "

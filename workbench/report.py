@@ -30,6 +30,7 @@ __all__ = [
     "write_gain_table",
     "write_run_report",
     "versions",
+    "save_figure",
     "write_json",
 ]
 
@@ -60,7 +61,8 @@ def _prepare(out: Path) -> Path:
     return out
 
 
-def _save(fig: plt.Figure, path: Path) -> None:
+def save_figure(fig: plt.Figure, path: Path) -> None:
+    """Write a figure as PNG (130 dpi) and close it."""
     fig.savefig(path, dpi=130)
     plt.close(fig)
 
@@ -93,7 +95,7 @@ def write_evaluation(design: Design, sim: Simulation, out: Path) -> Path:
     f_range = (0.3, 20.0)
     if design.excitation.spectrum is not None:
         comp = input_comparison(design)
-        _save(
+        save_figure(
             plots.psd_figure(comp, design.base_motion().acceleration, sim.fs, design.name),
             out / "input_psd.png",
         )
@@ -101,13 +103,13 @@ def write_evaluation(design: Design, sim: Simulation, out: Path) -> Path:
         f_range = input_band(comp)
     tr = metrics.transmissibility(sim.base_acc, sim.seat_acc, sim.fs, transient=sim.transient)
     tr.to_frame().to_csv(out / f"transmissibility_{tag}.csv", index=False)
-    _save(
+    save_figure(
         plots.transmissibility_figure(
             [(sim.system, tr)], f"{design.name}: seat / base acceleration", f_range
         ),
         out / f"transmissibility_{tag}.png",
     )
-    _save(plots.time_history_figure(sim), out / f"time_history_{tag}.png")
+    save_figure(plots.time_history_figure(sim), out / f"time_history_{tag}.png")
     return out
 
 
@@ -132,8 +134,8 @@ def write_front(design: Design, front: Any, out: Path) -> Path:
     path = out / f"pareto_{tag}.json"
     write_json(path, front.to_json() | {"study": design.describe(), "versions": versions()})
     front.to_frame().to_csv(out / f"pareto_{tag}.csv", index=False)
-    _save(plots.front_figure([front], design.name), out / f"pareto_{tag}.png")
-    _save(plots.gains_figure(front, design.name), out / f"pareto_gains_{tag}.png")
+    save_figure(plots.front_figure([front], design.name), out / f"pareto_{tag}.png")
+    save_figure(plots.gains_figure(front, design.name), out / f"pareto_gains_{tag}.png")
     return path
 
 
@@ -147,7 +149,7 @@ def write_grid_check(design: Design, front: Any, check: Any, out: Path) -> Path:
     path = out / f"grid_check_{tag}.json"
     write_json(path, check.to_json() | {"study": design.describe(), "versions": versions()})
     check.to_frame().to_csv(out / f"grid_check_{tag}.csv", index=False)
-    _save(plots.grid_check_figure(check, front, design.name), out / f"grid_check_{tag}.png")
+    save_figure(plots.grid_check_figure(check, front, design.name), out / f"grid_check_{tag}.png")
     return path
 
 

@@ -36,7 +36,6 @@ over-estimate of the worst travel) is kept.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
@@ -51,7 +50,7 @@ import pandas as pd
 from workbench.callbacks import CachedCallback
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation
-from workbench.jsonsafe import json_safe
+from workbench.jsonsafe import json_safe, json_text
 from workbench.pareto import TRAVEL_TOL, ParetoProblem
 from workbench.plant import parameter_vector, symbolic_plant
 from workbench.stability import LoopAbscissa
@@ -262,7 +261,7 @@ class RobustFront:
         out.mkdir(parents=True, exist_ok=True)
         self.to_frame().to_csv(out / f"robust_front_{self.system}.csv", index=False)
         path = out / f"robust_front_{self.system}.json"
-        path.write_text(json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n")
+        path.write_text(json_text(self.to_json()) + "\n")
         return path
 
 
@@ -752,14 +751,14 @@ def write_robust_report(design: Design, front: RobustFront, own: dict, out: str 
         The report's path.
     """
     from workbench import plots
-    from workbench.report import _save, write_json
+    from workbench.report import save_figure, write_json
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     tag = front.system
     for m, fr in own.items():
         write_json(out / f"robust_own_{tag}_{m:g}kg.json", fr.to_json())
-    _save(plots.robust_figure(front, own, design.name), out / f"robust_{tag}.png")
+    save_figure(plots.robust_figure(front, own, design.name), out / f"robust_{tag}.png")
     head = " | ".join(f"{m:g} kg TFE / travel, mm" for m in front.masses)
     rows = []
     for p in front.points:
@@ -891,7 +890,7 @@ def cmd_robust(args: Any) -> int:
         report = write_robust_report(design, front, own, out)
         log.info("report: %s", report)
     if args.json:
-        sys.stdout.write(json.dumps(front.to_json(), indent=2, allow_nan=False) + "\n")
+        sys.stdout.write(json_text(front.to_json()) + "\n")
     else:
         print(f"{design.name}: robust {args.system} front over {list(masses)} kg")
         for p in front.points:

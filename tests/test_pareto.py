@@ -3,6 +3,7 @@
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from workbench.studies import load_design
@@ -136,3 +137,60 @@ def test_grid_check_refuses_a_grid_of_one_and_a_tolerance_of_100_percent(n, tole
 
     with pytest.raises(InputError, match=message):
         grid_check(None, None, n=n, tolerance=tolerance)
+
+
+@pytest.fixture(scope="module")
+def semi_active_polish(short_design):
+    """The semi-active system with a polish budget large enough that the compass search
+    stops on its step size, not on the budget."""
+    return short_design.pareto_problem("semi-active", spread_seeds=0, polish=400)
+
+
+def test_the_polish_ends_where_no_compass_step_improves(semi_active_polish):
+    """From gains well off the front, at ε = their own travel, the polish on the exact
+    Bouc–Wen model lowers TFE by more than 5 %, keeps ε and the margin, and ends where no
+    step of the smallest size along ±ξ1, ±ξ2 is a feasible improvement (checked here by
+    fresh evaluations)."""
+    from workbench.pareto import POLISH_MIN_STEP
+
+    problem = semi_active_polish
+    k = problem.gains(np.array([0.3, 0.6]))
+    start = problem.evaluate(float(k[0]), float(k[1]))
+    eps = start.travel
+    polished = problem.polish(start, eps)
+    assert polished.status == "ok" and polished.travel <= eps
+    assert polished.tfe < 0.95 * start.tfe
+    x = problem.scaled([polished.k1, polished.k2])
+    for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        xn = np.clip(x + POLISH_MIN_STEP * np.array(d), 0, 1)
+        if np.array_equal(xn, x):
+            continue
+        k = problem.gains(xn)
+        ev = problem.evaluator(float(k[0]), float(k[1]))
+        assert not (ev.status == "ok" and ev.travel <= eps and ev.tfe < polished.tfe), d
+
+
+def test_the_polish_and_the_nlp_find_the_same_least_tfe(semi_active_polish, short_design):
+    """Two independent routes to the least TFE (ε = the travel limit, inactive): the NLP
+    on the tanh surrogate, re-evaluated on Bouc–Wen, without polish; and the polish alone
+    from the middle of the box. They agree within 0.05 % in TFE."""
+    plain = short_design.pareto_problem("semi-active", spread_seeds=0, polish=0)
+    limit = plain.travel_limit
+    res, _ = plain.solve_point(limit, [np.array([0.5, 0.5])])
+    assert res is not None
+    problem = semi_active_polish
+    k = problem.gains(np.array([0.5, 0.5]))
+    alone = problem.polish(problem.evaluate(float(k[0]), float(k[1])), limit)
+    assert alone.tfe == pytest.approx(res[0].tfe, rel=5e-4)
+
+
+def test_a_negative_polish_budget_is_refused(tmp_path):
+    from workbench.errors import InputError
+
+    text = (REPO / "designs" / "seat_x_AT1x.toml").read_text()
+    text = text.replace("[pareto]\n", "[pareto]\npolish = -1\n", 1)
+    text = text.replace('"../data/', f'"{REPO / "data"}/')
+    path = tmp_path / "d.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match="polish"):
+        load_design(path)

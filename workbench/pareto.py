@@ -69,6 +69,9 @@ __all__ = [
 log = logging.getLogger("workbench")
 TRANSCRIPTIONS = ("single_shooting", "multiple_shooting")
 TRAVEL_TOL = 2e-3  # an ε-point is settled when its exact travel lies within 0.2 % below ε
+POLISH_EVALUATIONS = 24  # exact evaluations per point of the polish, with a surrogate element
+POLISH_STEP = 1.0 / 32  # first step of the polish in the scaled gains ξ ∈ [0, 1]²
+POLISH_MIN_STEP = 1.0 / 512  # the polish stops below this step
 
 
 @dataclass(frozen=True)
@@ -101,6 +104,10 @@ class ParetoSettings:
         Outer ε corrections per point after the exact re-evaluation.
     spread_seeds
         Fresh excitation seeds every point is re-evaluated on (SCIENCE.md §6).
+    polish
+        Exact-model evaluations allowed per point for the compass search that polishes
+        the NLP's answer on the exact model (:meth:`ParetoProblem.polish`); ``None``:
+        ``POLISH_EVALUATIONS`` where the NLP differentiates a surrogate element, else 0.
     """
 
     k1_bounds: tuple[float, float]
@@ -116,6 +123,7 @@ class ParetoSettings:
     max_iter: int = 40
     corrections: int = 4
     spread_seeds: int = 3
+    polish: int | None = None
 
     def __post_init__(self) -> None:
         for name, (lo, hi) in (("k1", self.k1_bounds), ("k2", self.k2_bounds)):
@@ -133,6 +141,8 @@ class ParetoSettings:
             raise InputError(f"[pareto] margin: {self.margin} 1/s must be >= 0")
         if not self.smoothing > 0:
             raise InputError(f"[pareto] smoothing: {self.smoothing} must be > 0")
+        if self.polish is not None and self.polish < 0:
+            raise InputError(f"[pareto] polish: {self.polish}; expected at least 0")
 
     @property
     def bounds(self) -> dict[str, list[float]]:
@@ -306,6 +316,9 @@ class ParetoProblem:
     margin_loop
         The loop the stability margin is read from (default: ``exact_loop``); see
         :class:`workbench.evaluation.GainEvaluator`.
+    polish
+        Exact evaluations per point for :meth:`polish` (default ``settings.polish``,
+        or 0 when that is ``None``).
     """
 
     def __init__(
@@ -323,8 +336,10 @@ class ParetoProblem:
         travel_kind: str = "max",
         spread_motions: list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None,
         margin_loop: ClosedLoop | None = None,
+        polish: int | None = None,
     ) -> None:
         self.nlp_loop = nlp_loop
+        self.polish_evaluations = int(polish if polish is not None else (settings.polish or 0))
         self.exact_loop = exact_loop
         self.qs, self.qs_dot, self.base_acc = (np.asarray(a, dtype=float) for a in motion)
         self.n = self.qs.size
@@ -660,7 +675,59 @@ class ParetoProblem:
                 key, best_key = ev.tfe, (best.tfe if best else math.inf)
             if key < best_key:
                 best = ev
+        if best is not None:
+            best = self.polish(best, eps, least_travel)
         return (None if best is None else (best, iters)), iters
+
+    def polish(self, start: GainEvaluation, eps: float, least_travel: bool = False):
+        """Polish an answer on the exact model by a compass search in the scaled gains.
+
+        Where the NLP differentiates a surrogate element (the memoryless MR model beside
+        Bouc–Wen), its optimum, re-evaluated on the exact model, need not be the exact
+        model's optimum. From that answer the search tries steps of ``POLISH_STEP`` along
+        ±ξ1, ±ξ2 (the last successful direction first), keeps a step that lowers TFE
+        (travel for ``least_travel``) while the gains keep status ``"ok"`` and the exact
+        travel stays ≤ ε, and halves the step when none does, down to
+        ``POLISH_MIN_STEP`` or ``polish_evaluations`` exact evaluations. Derivative-free
+        on purpose: the exact model is what is not smooth.
+
+        Parameters
+        ----------
+        start
+            The exact evaluation of the NLP's answer.
+        eps
+            Travel bound ε, m (not used for ``least_travel``).
+        least_travel
+            Minimise the travel instead of TFE (anchor No. 1).
+
+        Returns
+        -------
+        GainEvaluation
+            The best exact evaluation found (``start`` when nothing beats it).
+        """
+        budget = self.polish_evaluations
+        if budget <= 0:
+            return start
+        key = (lambda e: e.travel) if least_travel else (lambda e: e.tfe)
+        best, x = start, self.scaled([start.k1, start.k2])
+        dirs = [np.array(d, dtype=float) for d in ((1, 0), (-1, 0), (0, 1), (0, -1))]
+        h, used = POLISH_STEP, 0
+        while used < budget and h >= POLISH_MIN_STEP:
+            moved = False
+            for j, d in enumerate(dirs):
+                xn = np.clip(x + h * d, 0.0, 1.0)
+                if np.array_equal(xn, x) or used >= budget:
+                    continue
+                k = self.gains(xn)
+                ev = self.evaluate(float(k[0]), float(k[1]))
+                used += 1
+                if ev.status == "ok" and (least_travel or ev.travel <= eps) and key(ev) < key(best):
+                    best, x, moved = ev, xn, True
+                    dirs.insert(0, dirs.pop(j))
+                    break
+            if not moved:
+                h /= 2
+        return best
 
     def _spread(self, points: list[FrontPoint]) -> list[FrontPoint]:
         """TFE and travel of each optimal point over fresh realisations of the excitation."""
@@ -776,9 +843,11 @@ class ParetoProblem:
         if first is not None:
             # No. 1 is a point of the front, not only the least travel: among the gains
             # that reach it (travel is flat near its minimum) the least TFE, solved as
-            # the ε-point at ε = that travel from the least-travel answer and the corners.
+            # the ε-point at ε = that travel (+ TRAVEL_TOL / 2: within 0.1 % of it)
+            # from the least-travel answer and the corners.
             refined, it_r = self._point(
-                first[0].travel, [self.scaled([first[0].k1, first[0].k2]), *corners]
+                first[0].travel * (1 + TRAVEL_TOL / 2),
+                [self.scaled([first[0].k1, first[0].k2]), *corners],
             )
             it1 += it_r
             if refined is not None and refined[0].tfe < first[0].tfe:

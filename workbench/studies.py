@@ -24,7 +24,7 @@ from workbench.body import PRESETS, BodyModel, Link, load_body_file
 from workbench.closed_loop import ClosedLoop, EndStops, Simulation
 from workbench.controller import ControlStrategy, VelocitySensor
 from workbench.errors import InputError
-from workbench.pareto import TRANSCRIPTIONS, ParetoProblem, ParetoSettings
+from workbench.pareto import POLISH_EVALUATIONS, TRANSCRIPTIONS, ParetoProblem, ParetoSettings
 from workbench.plant import Plant, build_plant
 from workbench.tomlfile import read_toml
 from workbench.weighting import axis_weighting, discretize
@@ -358,6 +358,11 @@ class Design:
             travel_kind=self.suspension.travel_kind,
             spread_motions=self.spread_motions(settings.spread_seeds),
             margin_loop=self.margin_loop(system),
+            polish=(
+                settings.polish
+                if settings.polish is not None
+                else (POLISH_EVALUATIONS if spec.nlp_element is not None else 0)
+            ),
         )
 
     def spread_motions(self, count: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -616,6 +621,7 @@ def _pareto(sec: _Section) -> dict[str, Any]:
         "segments": sec.get("segments", int, 8),
         "max_iter": sec.get("max_iter", int, 40),
         "spread_seeds": sec.get("spread_seeds", int, 3),
+        "polish": sec.get("polish", int, None),
     }
     if out["points"] < 2:
         raise sec._err("points", f"{out['points']}; expected at least 2")
@@ -627,6 +633,8 @@ def _pareto(sec: _Section) -> dict[str, Any]:
         )
     if out["segments"] < 1 or out["max_iter"] < 1:
         raise sec._err("segments", "segments and max_iter must be at least 1")
+    if out["polish"] is not None and out["polish"] < 0:
+        raise sec._err("polish", f"{out['polish']}; expected at least 0")
     sec.finish()
     return out
 

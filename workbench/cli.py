@@ -43,16 +43,6 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 
 # -- commands ------------------------------------------------------------------------------
-def _parse_gains(text: str) -> tuple[float, float]:
-    try:
-        parts = [float(v) for v in text.split(",")]
-    except ValueError:
-        parts = []
-    if len(parts) != 2 or not all(math.isfinite(v) for v in parts):
-        raise InputError(f"--gains {text!r}: expected two numbers K1,K2 (N/m, N s/m)")
-    return parts[0], parts[1]
-
-
 def _read_gains_file(path: Path) -> list[tuple[float, float]]:
     import pandas as pd
 
@@ -112,7 +102,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                     f"  {r['status']}"
                 )
         return 0
-    gains = _parse_gains(args.gains) if args.gains else (0.0, 0.0)
+    from workbench.controller import parse_gains
+
+    gains = parse_gains(args.gains) if args.gains else (0.0, 0.0)
     log.info("evaluating %s, system %s", design.name, args.system)
     if args.system == "passive":
         sim = design.simulate("passive")

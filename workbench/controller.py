@@ -32,7 +32,7 @@ import numpy as np
 from workbench.actuators.base import ControlElement
 from workbench.errors import InputError
 
-__all__ = ["PrimaryController", "VelocitySensor", "ControlStrategy"]
+__all__ = ["PrimaryController", "VelocitySensor", "ControlStrategy", "parse_gains"]
 
 
 @dataclass(frozen=True)
@@ -144,3 +144,31 @@ def _smooth_clip(u: ca.SX, lo: ca.DM, hi: ca.DM, eps: float) -> ca.SX:
         return width * ca.log1p(ca.exp(-ca.fabs(z) / width)) + ca.fmax(z, 0)
 
     return lo + softplus(u - lo) - softplus(u - hi)
+
+
+def parse_gains(text: str) -> tuple[float, float]:
+    """Gains of eq. 4.14 from their command-line form ``"K1,K2"``.
+
+    Parameters
+    ----------
+    text
+        Two numbers separated by a comma: k1 in N/m, k2 in N s/m (``--gains=-5e4,-2e3``:
+        with ``=``, negative gains are not taken for options).
+
+    Returns
+    -------
+    tuple of float
+        ``(k1, k2)``.
+
+    Raises
+    ------
+    InputError
+        Not exactly two finite numbers.
+    """
+    try:
+        parts = [float(v) for v in text.split(",")]
+    except ValueError:
+        parts = []
+    if len(parts) != 2 or not all(math.isfinite(v) for v in parts):
+        raise InputError(f"--gains {text!r}: expected two numbers K1,K2 (N/m, N s/m)")
+    return parts[0], parts[1]

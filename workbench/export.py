@@ -76,7 +76,7 @@ import scipy.signal
 
 from workbench.actuators.base import ControlElement
 from workbench.closed_loop import Simulation, rk4_step
-from workbench.controller import ControlStrategy, PrimaryController, VelocitySensor
+from workbench.controller import ControlStrategy, PrimaryController, VelocitySensor, parse_gains
 from workbench.errors import InputError, SolverError
 from workbench.jsonsafe import json_text
 
@@ -1267,16 +1267,6 @@ class CompiledController:
 
 
 # -- command line -----------------------------------------------------------------------------
-def _parse_gains(text: str) -> tuple[float, float]:
-    try:
-        parts = [float(v) for v in text.split(",")]
-    except ValueError:
-        parts = []
-    if len(parts) != 2 or not all(math.isfinite(v) for v in parts):
-        raise InputError(f"--gains {text!r}: expected two numbers K1,K2 (N/m, N s/m)")
-    return parts[0], parts[1]
-
-
 def cmd_export(args: argparse.Namespace) -> int:
     """``workbench export``: write the C controller of a design point (see the module)."""
     from workbench.studies import load_design
@@ -1289,7 +1279,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         )
     if (args.point is None) == (args.gains is None):
         raise InputError("give exactly one of --point N (a point of the stored front) or --gains")
-    gains = _parse_gains(args.gains) if args.gains is not None else None
+    gains = parse_gains(args.gains) if args.gains is not None else None
     if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
         raise InputError(f"--rate {args.rate}: expected a positive rate in Hz")
     out = Path(args.out) if args.out else Path("results") / design.name / f"export_{args.system}"

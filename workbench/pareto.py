@@ -388,6 +388,7 @@ class ParetoProblem:
         self.b = np.arcsinh(hi / self.gain_scale)
         self.evaluations = 0
         self._gap = 0.0  # last KS over-estimate of the maximum travel, m
+        self.last_gap: float | None = None  # the gap at the last answer of _point, m
         self._solvers: dict[str, ca.Function] = {}
         self._build()
 
@@ -632,21 +633,34 @@ class ParetoProblem:
         """
         return self._point(eps, starts, least_travel)
 
-    def _point(self, eps: float, starts: list[np.ndarray], least_travel: bool = False):
+    def _point(
+        self,
+        eps: float,
+        starts: list[np.ndarray],
+        least_travel: bool = False,
+        gaps: list[float | None] | None = None,
+    ):
         """Best exact answer over the starts, with the outer ε correction.
 
         The KS soft maximum over-estimates the true maximum travel by a gap that hardly
-        changes between neighbouring solutions; the NLP's ε is set to ε + gap (the last
-        gap seen), and corrected with the gap at the new solution until the exact
-        travel lands within ``TRAVEL_TOL`` below ε (or the travel constraint is
-        inactive). Answers whose exact travel exceeds ε are never kept.
+        changes between neighbouring solutions; the NLP's ε is set to ε + gap, and
+        corrected with the gap at the new solution until the exact travel lands within
+        ``TRAVEL_TOL`` below ε (or the travel constraint is inactive). Answers whose
+        exact travel exceeds ε are never kept. A warm start brings its own point's gap
+        (``gaps``, parallel to ``starts``): with a surrogate element the gap also holds
+        the surrogate's travel error, which differs between branches of the front (on
+        the AT2x semi-active seat −0.3 mm on the soft branch, k1 > 0, against about 0 on
+        the stiff one); other starts begin from the last gap seen. The gap at the best
+        answer is left in ``last_gap``.
         """
         best: GainEvaluation | None = None
+        best_gap: float | None = None
         iters = 0
         L = self.travel_limit
         target = eps * (1 - TRAVEL_TOL / 2)  # aim inside the accepted band below ε
-        for xi0 in starts:
-            eps_nlp = target + self._gap
+        for j, xi0 in enumerate(starts):
+            own = None if gaps is None or j >= len(gaps) else gaps[j]
+            eps_nlp = target + (self._gap if own is None else own)
             ev, gap = None, None
             for _ in range(self.settings.corrections + 1):
                 xi, it, _status, ks = self.solve(eps_nlp, xi0, least_travel)
@@ -674,9 +688,10 @@ class ParetoProblem:
                     self._gap = gap
                 key, best_key = ev.tfe, (best.tfe if best else math.inf)
             if key < best_key:
-                best = ev
+                best, best_gap = ev, gap
         if best is not None:
             best = self.polish(best, eps, least_travel)
+        self.last_gap = best_gap
         return (None if best is None else (best, iters)), iters
 
     def polish(self, start: GainEvaluation, eps: float, least_travel: bool = False):
@@ -852,12 +867,14 @@ class ParetoProblem:
             it1 += it_r
             if refined is not None and refined[0].tfe < first[0].tfe:
                 first = refined
+        gap_first = self.last_gap
         fp1 = record(1, first[0].travel if first else math.nan, first, it1, t0)
         t0 = time.perf_counter()
         starts_last = self.random_starts(s.starts, rng)
         if first is not None:
             starts_last.append(self.scaled([first[0].k1, first[0].k2]))
         last, itn = self._point(self.travel_limit, starts_last)
+        gap_last = self.last_gap
         fpn = record(n, self.travel_limit, last, itn, t0)
         if last is not None and self._gap > 0.5 * last[0].travel:
             # The KS soft maximum is normalised by the travel limit L: where the front's
@@ -872,7 +889,7 @@ class ParetoProblem:
             )
         points = [fp1]
         if first is not None and last is not None:
-            prev = first[0]
+            prev, gap_prev = first[0], gap_first
             # ε spread between the anchors' travels: No. N may stop short of the limit
             # when the least TFE needs less travel than allowed (a semi-active seat).
             eps_top = min(last[0].travel, self.travel_limit)
@@ -882,19 +899,20 @@ class ParetoProblem:
                 # end worse than the previous point, which is feasible here too (its
                 # travel is below this ε). If they all do, that point is the best known
                 # answer at this ε and is reported again (a local optimum of the NLP
-                # does not replace a better known one).
+                # does not replace a better known one). Each warm start brings the KS
+                # gap of its own point (see _point).
                 starts = [self.scaled([prev.k1, prev.k2]), self.scaled([last[0].k1, last[0].k2])]
-                res, it = self._point(float(eps), starts)
+                res, it = self._point(float(eps), starts, gaps=[gap_prev, gap_last])
+                gap = self.last_gap
                 if res is None or res[0].tfe > prev.tfe:
                     again, it2 = self._point(float(eps), self.random_starts(s.starts, rng))
                     it += it2
                     if again is not None and (res is None or again[0].tfe < res[0].tfe):
-                        res = again
+                        res, gap = again, self.last_gap
                     if res is None or res[0].tfe > prev.tfe:
-                        res = (prev, 0)
+                        res, gap = (prev, 0), gap_prev
                 points.append(record(j, float(eps), res, it, t0))
-                if res is not None:
-                    prev = res[0]
+                prev, gap_prev = res[0], gap
         else:  # without both anchors there is no ε range to sweep
             nan = math.nan
             points += [FrontPoint(j, nan, nan, nan, nan, nan, "failed", nan) for j in range(2, n)]

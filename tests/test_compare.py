@@ -32,15 +32,19 @@ def test_table_1_has_the_papers_shape(anchors):
     """Paper Table 1: active below semi-active below passive on the tractor inputs, active
     below passive on the rail input, the active seat using more travel than passive.
 
-    (The paper's semi-active seat also uses more travel than passive; with this project's
-    stand-in damper that holds on the full AT1x record, 5.95 against 5.30 mm, but not on
-    every shortened record, so it is not asserted here.)"""
+    The paper's semi-active seat also uses more travel than passive. With this project's
+    stand-in damper that holds on every full record (AT1x 5.95 against 5.30 mm, AT2x 7.42
+    against 6.90, RV1x 0.25 against 0.20), but on these 24 s records only on RV1x (0.243
+    against 0.202 mm; the tractor inputs' semi-active No. 2 ends below passive), so it is
+    asserted for RV1x, whose damper is sized for the rail input (force_scale 0.01)."""
     name, _, comp = anchors
     p, semi, act = (comp.rows[s] for s in ("passive", "semi-active", "active"))
     assert act.tfe < p.tfe
     if name != "RV1x":
         assert act.tfe < semi.tfe < p.tfe
     assert act.travel > p.travel
+    if name == "RV1x":
+        assert semi.travel > p.travel
     assert act.point == 2 and semi.point == 2
 
 

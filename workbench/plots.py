@@ -127,14 +127,20 @@ def time_history_figure(sim: Simulation, window: float = 20.0) -> Figure:
     return fig
 
 
-def _number_points(ax: Axes, points: list[tuple[int, float, float]], color: str) -> None:
-    """Write each front point's number beside it: ``(number, x, y)`` in the axes' units."""
+def _number_points(
+    ax: Axes,
+    points: list[tuple[int, float, float]],
+    color: str,
+    offset: tuple[float, float] = (4, 4),
+) -> None:
+    """Write each front point's number beside it: ``(number, x, y)`` in the axes' units,
+    ``offset`` in points (fronts that cross get different sides)."""
     for number, x, y in points:
         ax.annotate(
             str(number),
             (x, y),
             textcoords="offset points",
-            xytext=(4, 4),
+            xytext=offset,
             fontsize=7,
             color=color,
         )
@@ -164,12 +170,20 @@ def front_figure(
     """
     fig, ax = plt.subplots(figsize=(7, 4.8))
     markers = {"semi-active": "s", "active": "o", "ideal": "^"}
-    for fr in fronts:
+    # Numbers in each front's own colour, on alternating sides of its line, so that the
+    # numbers of fronts that run close together stay apart.
+    offsets = ((4, 4), (-9, -11), (4, -11))
+    for i, fr in enumerate(fronts):
         pts = [p for p in fr.points if p.status == "optimal"]
         x = [p.travel * 1e3 for p in pts]
         y = [p.tfe for p in pts]
-        ax.plot(x, y, "-", marker=markers.get(fr.system, "o"), ms=5, label=fr.system)
-        _number_points(ax, [(p.point, p.travel * 1e3, p.tfe) for p in pts], color="0.35")
+        (line,) = ax.plot(x, y, "-", marker=markers.get(fr.system, "o"), ms=5, label=fr.system)
+        _number_points(
+            ax,
+            [(p.point, p.travel * 1e3, p.tfe) for p in pts],
+            color=line.get_color(),
+            offset=offsets[i % len(offsets)],
+        )
         passive = passive or fr.passive or None
         travel_limit = travel_limit or fr.travel_limit
     for label, travel, tfe in lq or []:

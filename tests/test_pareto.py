@@ -194,3 +194,27 @@ def test_a_negative_polish_budget_is_refused(tmp_path):
     path.write_text(text)
     with pytest.raises(InputError, match="polish"):
         load_design(path)
+
+
+@pytest.mark.parametrize("value", [2.5, True, "24", -1])
+def test_a_polish_budget_that_is_not_a_count_is_refused(value):
+    """The budget is a count of exact evaluations: an integer >= 0, also from Python
+    (``Design.pareto_problem(..., polish=...)`` replaces the settings' field)."""
+    from workbench.errors import InputError
+    from workbench.pareto import ParetoSettings
+
+    with pytest.raises(InputError, match="polish"):
+        ParetoSettings((-1e4, 1e4), (-1e3, 1e3), polish=value)
+
+
+@pytest.mark.parametrize("value", ["2.5", "true"])
+def test_a_polish_budget_that_is_not_an_integer_is_refused_in_the_file(tmp_path, value):
+    from workbench.errors import InputError
+
+    text = (REPO / "designs" / "seat_x_AT1x.toml").read_text()
+    text = text.replace("[pareto]\n", f"[pareto]\npolish = {value}\n", 1)
+    text = text.replace('"../data/', f'"{REPO / "data"}/')
+    path = tmp_path / "d.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match="polish: expected an integer"):
+        load_design(path)

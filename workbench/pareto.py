@@ -74,6 +74,11 @@ POLISH_STEP = 1.0 / 32  # first step of the polish in the scaled gains ξ ∈ [0
 POLISH_MIN_STEP = 1.0 / 512  # the polish stops below this step
 
 
+def _is_budget(value: Any) -> bool:
+    """Whether ``value`` is a count of evaluations: an integer >= 0 (not a bool)."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 0
+
+
 @dataclass(frozen=True)
 class ParetoSettings:
     """How a front is traced (the design's ``[pareto]`` section).
@@ -141,8 +146,8 @@ class ParetoSettings:
             raise InputError(f"[pareto] margin: {self.margin} 1/s must be >= 0")
         if not self.smoothing > 0:
             raise InputError(f"[pareto] smoothing: {self.smoothing} must be > 0")
-        if self.polish is not None and self.polish < 0:
-            raise InputError(f"[pareto] polish: {self.polish}; expected at least 0")
+        if self.polish is not None and not _is_budget(self.polish):
+            raise InputError(f"[pareto] polish: {self.polish!r}; expected an integer >= 0")
 
     @property
     def bounds(self) -> dict[str, list[float]]:
@@ -339,7 +344,10 @@ class ParetoProblem:
         polish: int | None = None,
     ) -> None:
         self.nlp_loop = nlp_loop
-        self.polish_evaluations = int(polish if polish is not None else (settings.polish or 0))
+        budget = polish if polish is not None else (settings.polish or 0)
+        if not _is_budget(budget):
+            raise InputError(f"polish: {budget!r}; expected an integer >= 0 (exact evaluations)")
+        self.polish_evaluations = int(budget)
         self.exact_loop = exact_loop
         self.qs, self.qs_dot, self.base_acc = (np.asarray(a, dtype=float) for a in motion)
         self.n = self.qs.size

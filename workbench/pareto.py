@@ -658,8 +658,9 @@ class ParetoProblem:
         (``gaps``, parallel to ``starts``): with a surrogate element the gap also holds
         the surrogate's travel error, which differs between branches of the front (on
         the AT2x semi-active seat −0.3 mm on the soft branch, k1 > 0, against about 0 on
-        the stiff one); other starts begin from the last gap seen. The gap at the best
-        answer is left in ``last_gap``.
+        the stiff one); other starts begin from the last gap seen. The gap at the NLP's
+        answer the best answer came from (before :meth:`polish` moves it; ``None`` for
+        ``least_travel`` or no answer) is left in ``last_gap``.
         """
         best: GainEvaluation | None = None
         best_gap: float | None = None
@@ -732,7 +733,9 @@ class ParetoProblem:
         if budget <= 0:
             return start
         key = (lambda e: e.travel) if least_travel else (lambda e: e.tfe)
-        best, x = start, self.scaled([start.k1, start.k2])
+        # ξ of gains on a bound may round to just outside [0, 1]: the step back onto
+        # the bound would spend an evaluation on the same gains.
+        best, x = start, np.clip(self.scaled([start.k1, start.k2]), 0.0, 1.0)
         dirs = [np.array(d, dtype=float) for d in ((1, 0), (-1, 0), (0, 1), (0, -1))]
         h, used = POLISH_STEP, 0
         while used < budget and h >= POLISH_MIN_STEP:

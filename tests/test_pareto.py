@@ -218,3 +218,15 @@ def test_a_polish_budget_that_is_not_an_integer_is_refused_in_the_file(tmp_path,
     path.write_text(text)
     with pytest.raises(InputError, match="polish: expected an integer"):
         load_design(path)
+
+
+def test_a_second_trace_of_the_same_problem_gives_the_same_front(ideal_front):
+    """Same study, same numbers: a solve at another ε leaves its KS gap behind, and the
+    next trace of the same problem must not start from it (the robust front solves its
+    scenarios' problems before their own fronts are traced)."""
+    problem, front = ideal_front
+    assert problem.solve_point(0.002, [np.array([0.1, 0.5])])[0] is not None
+    again = problem.trace("ideal")
+    assert [(p.k1, p.k2, p.tfe, p.travel) for p in again.points] == [
+        (p.k1, p.k2, p.tfe, p.travel) for p in front.points
+    ]

@@ -808,7 +808,13 @@ class ParetoProblem:
         return out
 
     def trace(self, system: str, passive: dict[str, float] | None = None) -> Front:
-        """Trace the front: both anchors, then ε spread between them (warm-started)."""
+        """Trace the front: both anchors, then ε spread between them (warm-started).
+
+        A trace starts from the same state every time (the KS gap of earlier solves is
+        forgotten), so that the same study gives the same front whatever was solved
+        with this problem before (the robust front solves its scenarios' problems).
+        """
+        self._gap, self.last_gap = 0.0, None
         s = self.settings
         t_start = time.perf_counter()
         rng = np.random.default_rng(s.seed)

@@ -672,7 +672,7 @@ class ParetoProblem:
             eps_nlp = target + (self._gap if own is None else own)
             ev, gap = None, None
             for _ in range(self.settings.corrections + 1):
-                xi, it, _status, ks = self.solve(eps_nlp, xi0, least_travel)
+                xi, it, status, ks = self.solve(eps_nlp, xi0, least_travel)
                 iters += it
                 k = self.gains(xi)
                 ev = self.evaluate(float(k[0]), float(k[1]))
@@ -681,6 +681,14 @@ class ParetoProblem:
                 gap = ks - ev.travel
                 active = ks >= eps_nlp - 1e-4 * L
                 if ev.travel <= eps and (not active or ev.travel >= eps * (1 - TRAVEL_TOL)):
+                    break
+                if status == "Infeasible_Problem_Detected" and ev.travel > target:
+                    # The NLP reached no KS travel below its ε (ks is about the least it
+                    # can reach), and the exact travel there is above the target, so
+                    # the corrected ε (target + gap < ks) is out of its reach too: a
+                    # surrogate whose least travel lies above the exact model's (AT2x
+                    # semi-active No. 1: 3.12 against 2.82 mm) would repeat the same
+                    # infeasible solve at every correction.
                     break
                 # The gap holds the KS over-estimate and, with a surrogate element, the
                 # surrogate's error against the exact model: it may be negative.
@@ -884,6 +892,12 @@ class ParetoProblem:
             it1 += it_r
             if refined is not None and refined[0].tfe < first[0].tfe:
                 first = refined
+            else:
+                # Where the surrogate's least travel lies above the exact model's, that
+                # NLP has no feasible point; the polish on the exact model does it alone.
+                polished = self.polish(first[0], first[0].travel * (1 + TRAVEL_TOL / 2))
+                if polished.tfe < first[0].tfe:
+                    first = (polished, first[1])
         gap_first = self.last_gap
         fp1 = record(1, first[0].travel if first else math.nan, first, it1, t0)
         t0 = time.perf_counter()

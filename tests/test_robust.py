@@ -202,3 +202,14 @@ def test_report_shows_the_robust_front_beside_each_occupants_own(traced, tmp_pat
         assert len(data["points"]) == 3
     worst = front.points[-1]
     assert f"| {worst.point} | {worst.k1:.0f} | {worst.k2:.0f} | {worst.objective:.3f} |" in text
+
+
+def test_a_second_robust_trace_gives_the_same_front(traced):
+    """Same study, same numbers: a solve at another ε leaves its KS gap behind, and the
+    next trace of the same robust problem must not start from it."""
+    _, problem, front = traced
+    problem._point(0.002, problem.random_starts(1, np.random.default_rng(5)))
+    again = problem.trace()
+    assert [(p.k1, p.k2, p.objective, p.travel) for p in again.points] == [
+        (p.k1, p.k2, p.objective, p.travel) for p in front.points
+    ]

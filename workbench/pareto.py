@@ -110,7 +110,7 @@ class ParetoSettings:
     spread_seeds
         Fresh excitation seeds every point is re-evaluated on (SCIENCE.md §6).
     polish
-        Exact-model evaluations allowed per point for the compass search that polishes
+        Exact-model evaluations allowed per solve for the compass search that polishes
         the NLP's answer on the exact model (:meth:`ParetoProblem.polish`); ``None``:
         ``POLISH_EVALUATIONS`` where the NLP differentiates a surrogate element, else 0.
     """
@@ -653,7 +653,9 @@ class ParetoProblem:
         The KS soft maximum over-estimates the true maximum travel by a gap that hardly
         changes between neighbouring solutions; the NLP's ε is set to ε + gap, and
         corrected with the gap at the new solution until the exact travel lands within
-        ``TRAVEL_TOL`` below ε (or the travel constraint is inactive). Answers whose
+        ``TRAVEL_TOL`` below ε (or the travel constraint is inactive), or until Ipopt
+        reports the NLP infeasible with the exact travel above the target (the
+        corrected ε would be out of its reach too). Answers whose
         exact travel exceeds ε are never kept. A warm start brings its own point's gap
         (``gaps``, parallel to ``starts``): with a surrogate element the gap also holds
         the surrogate's travel error, which differs between branches of the front (on
@@ -710,6 +712,10 @@ class ParetoProblem:
             best = self.polish(best, eps, least_travel)
         self.last_gap = best_gap
         return (None if best is None else (best, iters)), iters
+
+    def reset(self) -> None:
+        """Forget the KS gap of earlier solves (a trace starts from here)."""
+        self._gap, self.last_gap = 0.0, None
 
     def polish(self, start: GainEvaluation, eps: float, least_travel: bool = False):
         """Polish an answer on the exact model by a compass search in the scaled gains.
@@ -818,11 +824,12 @@ class ParetoProblem:
     def trace(self, system: str, passive: dict[str, float] | None = None) -> Front:
         """Trace the front: both anchors, then ε spread between them (warm-started).
 
-        A trace starts from the same state every time (the KS gap of earlier solves is
-        forgotten), so that the same study gives the same front whatever was solved
+        A trace starts from the same KS gap every time (that of earlier solves is
+        forgotten, :meth:`reset`), so that the same study gives the same front whatever was solved
         with this problem before (the robust front solves its scenarios' problems).
         """
-        self._gap, self.last_gap = 0.0, None
+        self.reset()
+        e0 = self.evaluations  # the front counts its own evaluations only
         s = self.settings
         t_start = time.perf_counter()
         rng = np.random.default_rng(s.seed)
@@ -880,6 +887,7 @@ class ParetoProblem:
         first, it1 = self._point(
             self.travel_limit, corners + self.random_starts(s.starts, rng), True
         )
+        refined = None
         if first is not None:
             # No. 1 is a point of the front, not only the least travel: among the gains
             # that reach it (travel is flat near its minimum) the least TFE, solved as
@@ -893,12 +901,13 @@ class ParetoProblem:
             if refined is not None and refined[0].tfe < first[0].tfe:
                 first = refined
             else:
-                # Where the surrogate's least travel lies above the exact model's, that
-                # NLP has no feasible point; the polish on the exact model does it alone.
+                # The refine found nothing better (where the surrogate's least travel lies
+                # above the exact model's, its NLP has no feasible point): the polish on
+                # the exact model from the least-travel answer does it alone.
                 polished = self.polish(first[0], first[0].travel * (1 + TRAVEL_TOL / 2))
                 if polished.tfe < first[0].tfe:
                     first = (polished, first[1])
-        gap_first = self.last_gap
+        gap_first = self.last_gap if first is refined else None
         fp1 = record(1, first[0].travel if first else math.nan, first, it1, t0)
         t0 = time.perf_counter()
         starts_last = self.random_starts(s.starts, rng)
@@ -957,7 +966,7 @@ class ParetoProblem:
             travel_kind=self.travel_kind,
             travel_limit=self.travel_limit,
             passive=passive or {},
-            evaluations=self.evaluations,
+            evaluations=self.evaluations - e0,
             seconds=time.perf_counter() - t_start,
         )
 

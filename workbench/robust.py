@@ -623,7 +623,14 @@ class RobustProblem:
         return point
 
     def trace(self) -> RobustFront:
-        """Trace the robust front: both anchors, then ε spread between them (warm-started)."""
+        """Trace the robust front: both anchors, then ε spread between them (warm-started).
+
+        Every trace starts from a clean KS gap, its own and its scenarios' (same study,
+        same numbers, whatever was solved with this problem before).
+        """
+        self._gap = 0.0
+        for p in self.problems:
+            p.reset()
         s, L = self.settings, self.travel_limit
         t_start = time.perf_counter()
         rng = np.random.default_rng(s.seed)
@@ -634,8 +641,11 @@ class RobustProblem:
         if first is not None:
             # As the nominal front's No. 1 (ParetoProblem.trace): among the gains that
             # reach the least worst travel (flat near its minimum) the least objective,
-            # the ε-point at ε = that travel from the least-travel answer.
-            refined, it_r = self._point(first.travel, [p0.scaled(list(first.k))])
+            # the ε-point at ε = that travel (+ TRAVEL_TOL / 2: within 0.1 % of it) from
+            # the least-travel answer.
+            refined, it_r = self._point(
+                first.travel * (1 + TRAVEL_TOL / 2), [p0.scaled(list(first.k))]
+            )
             it1 += it_r
             if refined is not None and refined.objective < first.objective:
                 first = refined

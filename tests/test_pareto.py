@@ -230,3 +230,24 @@ def test_a_second_trace_of_the_same_problem_gives_the_same_front(ideal_front):
     assert [(p.k1, p.k2, p.tfe, p.travel) for p in again.points] == [
         (p.k1, p.k2, p.tfe, p.travel) for p in front.points
     ]
+
+
+def test_an_out_of_reach_epsilon_is_given_up_not_corrected_again(ideal_front, monkeypatch):
+    """At an ε far below the least travel (0.1 mm), Ipopt reports the NLP infeasible with
+    the exact travel above the target: the start is given up then, not re-solved at every
+    one of the ``corrections`` (the AT2x semi-active No. 1 repeated the same infeasible
+    solve five times per start, 196 s)."""
+    problem, _ = ideal_front
+    statuses = []
+    solve = problem.solve
+
+    def counting(*args, **kwargs):
+        out = solve(*args, **kwargs)
+        statuses.append(out[2])
+        return out
+
+    monkeypatch.setattr(problem, "solve", counting)
+    res, _ = problem._point(1e-4, [np.array([0.5, 0.5])])
+    assert res is None
+    assert statuses[-1] == "Infeasible_Problem_Detected"
+    assert len(statuses) < problem.settings.corrections + 1

@@ -196,7 +196,7 @@ def test_refused_inputs_name_file_and_key(tmp_path, study, csv, message):
 
 
 def test_missing_study_file(tmp_path):
-    with pytest.raises(InputError, match="study file not found"):
+    with pytest.raises(InputError, match=r"study file .*nope\.toml does not exist"):
         run_study(tmp_path / "nope.toml")
 
 

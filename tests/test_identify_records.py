@@ -125,7 +125,7 @@ def test_record_errors_name_the_data_file_and_line(tiny_study, tmp_path):
 
 
 def test_missing_study_and_bad_toml(tmp_path):
-    with pytest.raises(InputError, match="not found"):
+    with pytest.raises(InputError, match=r"study file .*none\.toml does not exist"):
         load_study(tmp_path / "none.toml")
     bad = tmp_path / "broken.toml"
     bad.write_text("model = \n")
@@ -323,3 +323,27 @@ def test_identify_study_writes_results_and_installs(tiny_study, tmp_path):
     el = load_installed_fit(path)
     assert isinstance(el, AlgebraicDamper)
     assert el.parameter_vector() == pytest.approx(list(result.parameters.values()))
+
+
+@pytest.mark.parametrize(
+    "module, loader",
+    [
+        ("identify", "identify_study"),
+        ("identify.records", "load_study"),
+        ("identify.model_choice", "load_choice_study"),
+        ("identify.force_map", "load_study"),
+        ("identify.apparent_mass", "load_study"),
+    ],
+)
+def test_a_study_that_is_not_text_is_refused_by_name(tmp_path, module, loader):
+    """Every study loader refuses a file that is not UTF-8 text (a binary file given by
+    mistake) and a folder with an InputError naming it, not a traceback."""
+    import importlib
+
+    load = getattr(importlib.import_module(f"workbench.{module}"), loader)
+    path = tmp_path / "study.toml"
+    path.write_bytes(b'model = "mr_tanh"\n\xff\xfe\x00 = 1\n')
+    with pytest.raises(InputError, match=r"study\.toml.*not a text file"):
+        load(path)
+    with pytest.raises(InputError, match="is a folder"):
+        load(tmp_path)

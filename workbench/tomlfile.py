@@ -33,6 +33,8 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
         When the file does not exist, is not text, or is not valid TOML.
     """
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{what} file {path} is a folder; expected a TOML file")
     if not path.is_file():
         raise InputError(f"{what} file {path} does not exist")
     try:

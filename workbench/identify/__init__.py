@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import logging
 import os
-import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from workbench.errors import InputError
 from workbench.identify import records as _records
 from workbench.identify.records import IdentificationResult, load_installed_fit
+from workbench.tomlfile import read_toml
 
 __all__ = ["IdentificationResult", "identify_study", "install_fit", "load_installed_fit"]
 
@@ -58,13 +57,7 @@ def identify_study(
         returned (and written), not raised.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError("study file not found", str(path))
-    try:
-        with path.open("rb") as fh:
-            spec = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", str(path)) from exc
+    spec = read_toml(path, "study")
     out_dir = Path(out) if out is not None else Path.cwd() / "results" / path.stem
     say = progress or log.info
     from workbench.identify import model_choice

@@ -99,7 +99,6 @@ import math
 import os
 import platform
 import time
-import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import date
@@ -113,6 +112,7 @@ import pandas as pd
 from workbench.body import PRESETS, BodyModel, Link, load_body_file
 from workbench.errors import InputError
 from workbench.jsonsafe import json_safe
+from workbench.tomlfile import read_toml
 
 __all__ = [
     "CURVES",
@@ -362,12 +362,7 @@ def load_study(
     """
     path = Path(path)
     src = str(path)
-    if not path.is_file():
-        raise InputError("study file not found", src)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", src) from exc
+    raw = read_toml(path, "study")
     unknown_top = sorted(set(raw) - {"name", "description", "apparent_mass"})
     if unknown_top:
         raise InputError(

@@ -41,7 +41,6 @@ import csv
 import json
 import math
 import re
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -59,6 +58,7 @@ from workbench.actuators.muscle import (
     muscle_force_expression,
 )
 from workbench.errors import InputError, SolverError
+from workbench.tomlfile import read_toml
 
 __all__ = [
     "ForceMap",
@@ -293,12 +293,7 @@ def load_study(path: str | Path, data_root: str | Path | None = None) -> ForceMa
     """
     path = Path(path)
     where = str(path)
-    if not path.is_file():
-        raise InputError("study file not found", where)
-    try:
-        spec = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"not valid TOML: {err}", where) from None
+    spec = read_toml(path, "study")
     unknown = set(spec) - _TOP_KEYS - {"pair"}
     if unknown:
         raise InputError(

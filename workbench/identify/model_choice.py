@@ -53,7 +53,6 @@ import math
 import os
 import re
 import time
-import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -71,6 +70,7 @@ from workbench.identify.records import (
     study_from_table,
 )
 from workbench.jsonsafe import json_safe
+from workbench.tomlfile import read_toml
 
 __all__ = [
     "Candidate",
@@ -243,13 +243,7 @@ def load_choice_study(
     """
     path = Path(path)
     src = str(path)
-    if not path.is_file():
-        raise InputError("study file not found", src)
-    try:
-        with path.open("rb") as fh:
-            raw = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", src) from exc
+    raw = read_toml(path, "study")
     if not is_model_choice(raw):
         raise InputError("not a model-choice study: expected key 'models' or 'candidates'", src)
     if "model" in raw:

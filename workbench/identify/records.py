@@ -67,7 +67,6 @@ import math
 import os
 import platform
 import time
-import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import date
@@ -98,6 +97,7 @@ from workbench.identify.signals import (
     split_signals,
 )
 from workbench.jsonsafe import json_safe
+from workbench.tomlfile import read_toml
 
 __all__ = [
     "MODELS",
@@ -461,15 +461,7 @@ def load_study(
         or role, a bound with lower > upper, or a study without fit records. The message
         names the file and the key.
     """
-    path = Path(path)
-    src = str(path)
-    if not path.is_file():
-        raise InputError("study file not found", src)
-    try:
-        with path.open("rb") as fh:
-            raw = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", src) from exc
+    raw = read_toml(path, "study")
     return study_from_table(raw, path, data_root)
 
 

@@ -268,10 +268,15 @@ class _CountingShooting:
     def __init__(self, fn: Any) -> None:
         self.fn = fn
         self.calls = 0
+        self.seconds = 0.0
 
     def __call__(self, *args: Any) -> Any:
         self.calls += 1
-        return self.fn(*args)
+        t = time.perf_counter()
+        try:
+            return self.fn(*args)
+        finally:
+            self.seconds += time.perf_counter() - t
 
 
 # -- the two sides (each runs in its own spawned process) --------------------------------
@@ -289,6 +294,7 @@ def _workbench_side(design_path: str, system: str, passive_tfe: float, out: Any)
     t1 = time.perf_counter()
     front = problem.trace(system)
     t2 = time.perf_counter()
+    unit = _unit_seconds(problem, front, counter)
     limit = design.suspension.travel_limit
     pts = np.array(
         [[p.travel / limit, p.tfe / passive_tfe] for p in front.points if p.status == "optimal"]
@@ -307,8 +313,36 @@ def _workbench_side(design_path: str, system: str, passive_tfe: float, out: Any)
             peak_rss_mib=_peak_rss_mib(),
             points=pts.tolist(),
         ).to_json()
-        | {"scaling": [problem.gain_scale.tolist(), problem.a.tolist(), problem.b.tolist()]}
+        | {
+            "scaling": [problem.gain_scale.tolist(), problem.a.tolist(), problem.b.tolist()],
+            "unit_seconds": unit,
+        }
     )
+
+
+def _unit_seconds(problem: Any, front: Any, counter: _CountingShooting | None) -> dict[str, Any]:
+    """What one step of the workbench's method costs, measured after the trace (warm).
+
+    ``sensitivity``: mean wall time of one NLP simulation with forward sensitivities
+    during the trace (None without single shooting); ``exact``: median of three exact
+    full-record simulations at the front's last optimal gains; ``seeds``: fresh seeds
+    each optimal point is re-evaluated on; ``points``: optimal points;
+    ``fewest_iterations``: the fewest Ipopt iterations any optimal point took.
+    """
+    optimal = [p for p in front.points if p.status == "optimal"]
+    times = []
+    if optimal:
+        for _ in range(3):
+            t = time.perf_counter()
+            problem.evaluator.simulate(optimal[-1].k1, optimal[-1].k2)
+            times.append(time.perf_counter() - t)
+    return {
+        "sensitivity": counter.seconds / counter.calls if counter and counter.calls else None,
+        "exact": float(np.median(times)) if times else None,
+        "seeds": len(problem.spread_motions),
+        "points": len(optimal),
+        "fewest_iterations": min((p.nlp_iterations for p in optimal), default=0),
+    }
 
 
 def _gain_scaling(design: Any, system: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -535,6 +569,7 @@ def _report(
         print(f"  {t * limit * 1e3:9.2f} {f * passive_tfe:8.4f} {g * passive_tfe:11.4f} {diff}")
     hv = stones.get("hv")
     ratio = hv["seconds"] / wb["seconds"] if hv else ga["seconds"] / wb["seconds"]
+    _floor(wb, hv["seconds"] if hv else None)
     peak = max(wb["peak_rss_mib"], ga["peak_rss_mib"])
     print(
         f"issue 4 goals: workbench >= {SPEED_GOAL:g}x faster (HV criterion): "
@@ -547,6 +582,41 @@ def _report(
         f"pymoo {pymoo.__version__}, Python {platform.python_version()}, {platform.machine()}, "
         f"{os.cpu_count()} cores, {time.strftime('%Y-%m-%d %H:%M')}"
     )
+
+
+def _floor(wb: dict[str, Any], ga_hv_seconds: float | None) -> None:
+    """Print the least time the workbench's method could take on this front.
+
+    The floor keeps only what the method cannot do without: building the NLP (the
+    measured setup), NLP simulations with sensitivities (one per Ipopt iteration, no
+    line search), one exact re-evaluation per point (the reported values) and, with the
+    issue's seed spread, the fresh-seed re-evaluations; each at its unit time measured
+    in this run. Two floors: one NLP simulation per point (no solver converges in
+    fewer), and as many per point as the cheapest point of this trace took Ipopt
+    iterations over its starts and corrections. Both are set beside the time the speed
+    goal allows: NSGA-II's time to the HV criterion over :data:`SPEED_GOAL`.
+    """
+    u = wb.get("unit_seconds") or {}
+    ts, te, n, s = u.get("sensitivity"), u.get("exact"), u.get("points", 0), u.get("seeds", 0)
+    if ts is None or te is None or not n:
+        return
+    per_point = wb["sensitivity_simulations"] / n
+    print(
+        f"unit times (this run, warm): NLP simulation with sensitivities {ts * 1e3:.0f} ms, "
+        f"exact simulation {te * 1e3:.0f} ms; this trace: {per_point:.0f} NLP simulations "
+        "per point"
+    )
+    allowed = f"{ga_hv_seconds / SPEED_GOAL:.1f} s" if ga_hv_seconds else "n/a"
+    print(
+        f"floor of the method ({n} points, setup {wb['setup_seconds']:.1f} s, 1 exact "
+        f"re-evaluation each; in brackets with the {s} fresh seeds per point); "
+        f"the {SPEED_GOAL:g}x goal allows {allowed}:"
+    )
+    fewest = max(1, int(u.get("fewest_iterations", 1)))
+    for m, label in ((1, "1 NLP simulation per point"), (fewest, "the cheapest point's")):
+        bare = wb["setup_seconds"] + n * (m * ts + te)
+        text = label if m == 1 else f"{label} {m} Ipopt iterations"
+        print(f"  {text:<46} {bare:6.1f} s ({bare + n * s * te:.1f} s)")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -213,3 +213,68 @@ def test_a_second_robust_trace_gives_the_same_front(traced):
     assert [(p.k1, p.k2, p.objective, p.travel) for p in again.points] == [
         (p.k1, p.k2, p.objective, p.travel) for p in front.points
     ]
+
+
+@pytest.fixture(scope="module")
+def semi_traced():
+    """The semi-active robust front: its NLP differentiates the tanh surrogate damper,
+    every answer is re-evaluated and polished on each scenario's Bouc–Wen model."""
+    problem = RobustProblem(
+        _short_design(), "semi-active", MASSES, "worst", points=3, starts=1, spread_seeds=0
+    )
+    return problem, problem.trace()
+
+
+def test_the_robust_polish_ends_where_no_compass_step_improves(semi_traced):
+    """From gains well off the front, at ε = their own worst travel, the polish within
+    the design's default budget (24 robust evaluations, every scenario each) lowers the
+    worst exact TFE by more than 5 % (1.116 -> 0.998 when written) and keeps ε and the
+    margin in every scenario; given budget enough, it ends where no step of the
+    smallest size along ±ξ1, ±ξ2 is a feasible improvement (fresh evaluations)."""
+    from workbench.pareto import POLISH_EVALUATIONS, POLISH_MIN_STEP
+
+    problem, _ = semi_traced
+    p0 = problem.problems[0]
+    assert p0.polish_evaluations == POLISH_EVALUATIONS
+    k = p0.gains(np.array([0.3, 0.6]))
+    start = problem.evaluate(float(k[0]), float(k[1]))
+    eps = start.travel
+    before = problem.evaluations
+    polished = problem.polish(start, eps)
+    assert problem.evaluations - before <= POLISH_EVALUATIONS * len(MASSES)
+    assert polished.status == "ok" and polished.travel <= eps
+    assert polished.objective < 0.95 * start.objective
+    p0.polish_evaluations = 400
+    try:
+        polished = problem.polish(polished, eps)
+    finally:
+        p0.polish_evaluations = POLISH_EVALUATIONS
+    x = p0.scaled(list(polished.k))
+    for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        xn = np.clip(x + POLISH_MIN_STEP * np.array(d), 0, 1)
+        if np.array_equal(xn, x):
+            continue
+        k = p0.gains(xn)
+        ans = problem.evaluate(float(k[0]), float(k[1]))
+        assert not (ans.status == "ok" and ans.travel <= eps and ans.objective < polished.objective)
+
+
+def test_robust_semi_active_points_are_compass_optima_on_the_exact_models(semi_traced):
+    """The trace polishes every point: at No. 2 … N no step of the smallest compass size
+    keeps every scenario's margin and the point's ε with a lower worst exact TFE. Without
+    the polish (``polish=0``) both points fail this, by up to 4e-4 in TFE when written."""
+    from workbench.pareto import POLISH_MIN_STEP
+
+    problem, front = semi_traced
+    p0 = problem.problems[0]
+    assert all(p.status == "optimal" for p in front.points)
+    for p in front.points[1:]:
+        x = p0.scaled([p.k1, p.k2])
+        for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            xn = np.clip(x + POLISH_MIN_STEP * np.array(d), 0, 1)
+            if np.array_equal(xn, x):
+                continue
+            k = p0.gains(xn)
+            ans = problem.evaluate(float(k[0]), float(k[1]))
+            better = ans.status == "ok" and ans.travel <= p.epsilon and ans.objective < p.objective
+            assert not better, (p.point, d, ans.objective - p.objective)

@@ -64,6 +64,7 @@ __all__ = [
     "Front",
     "ParetoProblem",
     "TRANSCRIPTIONS",
+    "compass_search",
 ]
 
 log = logging.getLogger("workbench")
@@ -288,6 +289,59 @@ class Front:
             )
         except (KeyError, TypeError, ValueError) as err:
             raise InputError(f"not a stored front ({err})", source) from None
+
+
+def compass_search(
+    start: Any,
+    x0: np.ndarray,
+    evaluate: Callable[[np.ndarray], Any],
+    better: Callable[[Any, Any], bool],
+    budget: int,
+) -> Any:
+    """Compass search in the scaled gains ξ ∈ [0, 1]² from an evaluated answer.
+
+    Tries steps of ``POLISH_STEP`` along ±ξ1, ±ξ2 (the last successful direction first),
+    keeps the first step whose answer is ``better`` than the best so far, and halves the
+    step when none is, down to ``POLISH_MIN_STEP`` or ``budget`` evaluations.
+    Derivative-free on purpose: it runs on the exact model, which is what is not smooth
+    (:meth:`ParetoProblem.polish`, :meth:`workbench.robust.RobustProblem.polish`).
+
+    Parameters
+    ----------
+    start
+        The answer at ``x0`` (already evaluated).
+    x0
+        Its scaled gains (clipped to [0, 1]²: gains on a bound may round to just outside,
+        and the step back onto the bound would spend an evaluation on the same gains).
+    evaluate
+        ξ -> answer (one exact evaluation, counted against ``budget``).
+    better
+        ``better(answer, best)``: the answer is feasible and improves on ``best``.
+    budget
+        Evaluations allowed (0: ``start`` is returned as it is).
+
+    Returns
+    -------
+    The best answer found (``start`` when nothing beats it).
+    """
+    best, x = start, np.clip(np.asarray(x0, dtype=float), 0.0, 1.0)
+    dirs = [np.array(d, dtype=float) for d in ((1, 0), (-1, 0), (0, 1), (0, -1))]
+    h, used = POLISH_STEP, 0
+    while used < budget and h >= POLISH_MIN_STEP:
+        moved = False
+        for j, d in enumerate(dirs):
+            xn = np.clip(x + h * d, 0.0, 1.0)
+            if np.array_equal(xn, x) or used >= budget:
+                continue
+            ans = evaluate(xn)
+            used += 1
+            if better(ans, best):
+                best, x, moved = ans, xn, True
+                dirs.insert(0, dirs.pop(j))
+                break
+        if not moved:
+            h /= 2
+    return best
 
 
 class ParetoProblem:
@@ -722,10 +776,10 @@ class ParetoProblem:
 
         Where the NLP differentiates a surrogate element (the memoryless MR model beside
         Bouc–Wen), its optimum, re-evaluated on the exact model, need not be the exact
-        model's optimum. From that answer the search tries steps of ``POLISH_STEP`` along
-        ±ξ1, ±ξ2 (the last successful direction first), keeps a step that lowers TFE
-        (travel for ``least_travel``) while the gains keep status ``"ok"`` and the exact
-        travel stays ≤ ε, and halves the step when none does, down to
+        model's optimum. From that answer a :func:`compass_search` tries steps of
+        ``POLISH_STEP`` along ±ξ1, ±ξ2 (the last successful direction first), keeps a step
+        that lowers TFE (travel for ``least_travel``) while the gains keep status ``"ok"``
+        and the exact travel stays ≤ ε, and halves the step when none does, down to
         ``POLISH_MIN_STEP`` or ``polish_evaluations`` exact evaluations. Derivative-free
         on purpose: the exact model is what is not smooth.
 
@@ -743,31 +797,18 @@ class ParetoProblem:
         GainEvaluation
             The best exact evaluation found (``start`` when nothing beats it).
         """
-        budget = self.polish_evaluations
-        if budget <= 0:
-            return start
         key = (lambda e: e.travel) if least_travel else (lambda e: e.tfe)
-        # ξ of gains on a bound may round to just outside [0, 1]: the step back onto
-        # the bound would spend an evaluation on the same gains.
-        best, x = start, np.clip(self.scaled([start.k1, start.k2]), 0.0, 1.0)
-        dirs = [np.array(d, dtype=float) for d in ((1, 0), (-1, 0), (0, 1), (0, -1))]
-        h, used = POLISH_STEP, 0
-        while used < budget and h >= POLISH_MIN_STEP:
-            moved = False
-            for j, d in enumerate(dirs):
-                xn = np.clip(x + h * d, 0.0, 1.0)
-                if np.array_equal(xn, x) or used >= budget:
-                    continue
-                k = self.gains(xn)
-                ev = self.evaluate(float(k[0]), float(k[1]))
-                used += 1
-                if ev.status == "ok" and (least_travel or ev.travel <= eps) and key(ev) < key(best):
-                    best, x, moved = ev, xn, True
-                    dirs.insert(0, dirs.pop(j))
-                    break
-            if not moved:
-                h /= 2
-        return best
+
+        def evaluate(xi: np.ndarray) -> GainEvaluation:
+            k = self.gains(xi)
+            return self.evaluate(float(k[0]), float(k[1]))
+
+        def better(ev: GainEvaluation, best: GainEvaluation) -> bool:
+            feasible = ev.status == "ok" and (least_travel or ev.travel <= eps)
+            return feasible and key(ev) < key(best)
+
+        x0 = self.scaled([start.k1, start.k2])
+        return compass_search(start, x0, evaluate, better, self.polish_evaluations)
 
     def _spread(self, points: list[FrontPoint]) -> list[FrontPoint]:
         """TFE and travel of each optimal point over fresh realisations of the excitation."""

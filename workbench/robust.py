@@ -31,7 +31,10 @@ Each scenario's own :class:`workbench.pareto.ParetoProblem` still serves what is
 scenario by nature: its exact model, on which every answer is re-evaluated (exact
 element, true maximum travel at every sample), and its own optimum at the travel limit,
 a start of anchor No. N. The outer ε correction of the nominal front (the KS
-over-estimate of the worst travel) is kept.
+over-estimate of the worst travel) is kept, and so is its polish: where the NLP
+differentiates a surrogate element (the semi-active seat), each point's answer is
+polished on every scenario's exact model by the nominal front's compass search
+(:meth:`RobustProblem.polish`).
 """
 
 from __future__ import annotations
@@ -51,7 +54,7 @@ from workbench.callbacks import CachedCallback
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation
 from workbench.jsonsafe import json_safe, json_text
-from workbench.pareto import TRAVEL_TOL, ParetoProblem
+from workbench.pareto import TRAVEL_TOL, ParetoProblem, compass_search
 from workbench.plant import parameter_vector, symbolic_plant
 from workbench.stability import LoopAbscissa
 from workbench.studies import Design
@@ -585,7 +588,48 @@ class RobustProblem:
                 key, best_key = ans.objective, (best.objective if best else math.inf)
             if key < best_key:
                 best = ans
+        if best is not None:
+            best = self.polish(best, eps, least_travel)
         return best, iters
+
+    def polish(self, start: _Answer, eps: float, least_travel: bool = False) -> _Answer:
+        """Polish a robust answer on every scenario's exact model (compass search).
+
+        The robust counterpart of :meth:`workbench.pareto.ParetoProblem.polish`: where
+        the NLP differentiates a surrogate element (the semi-active seat's memoryless MR
+        model), its optimum, re-evaluated on Bouc–Wen, need not be Bouc–Wen's. A
+        :func:`workbench.pareto.compass_search` in the scaled gains keeps a step that
+        lowers the objective (the worst travel for ``least_travel``) while every
+        scenario keeps status ``"ok"`` and the worst exact travel stays ≤ ε. The budget
+        is the scenarios' ``polish_evaluations`` (``[pareto] polish``; 0 without a
+        surrogate), counted in robust evaluations: each one simulates every scenario.
+
+        Parameters
+        ----------
+        start
+            The exact answer of the NLP (every scenario).
+        eps
+            Bound ε on the worst travel, m (not used for ``least_travel``).
+        least_travel
+            Minimise the worst travel instead of the objective (anchor No. 1).
+
+        Returns
+        -------
+        The best exact answer found (``start`` when nothing beats it).
+        """
+        p0 = self.problems[0]
+        key = (lambda a: a.travel) if least_travel else (lambda a: a.objective)
+
+        def evaluate(xi: np.ndarray) -> _Answer:
+            k = p0.gains(xi)
+            return self.evaluate(float(k[0]), float(k[1]))
+
+        def better(ans: _Answer, best: _Answer) -> bool:
+            feasible = ans.status == "ok" and (least_travel or ans.travel <= eps)
+            return feasible and key(ans) < key(best)
+
+        x0 = p0.scaled(list(start.k))
+        return compass_search(start, x0, evaluate, better, p0.polish_evaluations)
 
     def _record(self, no: int, eps: float, ans: _Answer | None, iters: int, t0: float):
         seconds = time.perf_counter() - t0

@@ -294,13 +294,14 @@ def _workbench_side(design_path: str, system: str, passive_tfe: float, out: Any)
     t1 = time.perf_counter()
     front = problem.trace(system)
     t2 = time.perf_counter()
-    unit = _unit_seconds(problem, front, counter)
     limit = design.suspension.travel_limit
     pts = np.array(
         [[p.travel / limit, p.tfe / passive_tfe] for p in front.points if p.status == "optimal"]
     ).reshape(-1, 2)
     optimal = sum(p.status == "optimal" for p in front.points)
     exact = problem.evaluator.count + optimal * len(problem.spread_motions)  # + fresh seeds
+    # After the count: the unit-time simulations are a measurement, not the trace's.
+    unit = _unit_seconds(problem, front, counter)
     out.put(
         SideResult(
             method="workbench",

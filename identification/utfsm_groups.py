@@ -30,7 +30,20 @@ FIT = Path(__file__).resolve().parents[1] / "data" / "actuators" / "utfsm_mr_dam
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Print the table; 2 when the records cannot be read."""
+    """Print the peak forces per record and half record, and the 25 mm groups' changes.
+
+    Parameters
+    ----------
+    argv
+        Command-line arguments (``--data-root DIR``: folder of the UTFSM records);
+        ``None`` reads ``sys.argv``.
+
+    Returns
+    -------
+    int
+        Exit code: 0 when printed, 2 when the study, the records or the installed fit
+        cannot be read (the message names the file or folder).
+    """
     from workbench.errors import InputError
     from workbench.identify.records import (
         load_installed_fit,
@@ -45,6 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         study = load_study(STUDY, args.data_root)
+        if not study.data_root.is_dir():
+            raise InputError(
+                f"data root {study.data_root} is not a folder; expected the UTFSM records "
+                "(give it with --data-root DIR)",
+                str(STUDY),
+            )
         records = load_records(study)
         fit = load_installed_fit(FIT)
     except InputError as err:

@@ -322,7 +322,8 @@ def compass_search(
 
     Returns
     -------
-    The best answer found (``start`` when nothing beats it).
+    Any
+        The best answer found (``start`` when nothing beats it).
     """
     best, x = start, np.clip(np.asarray(x0, dtype=float), 0.0, 1.0)
     dirs = [np.array(d, dtype=float) for d in ((1, 0), (-1, 0), (0, 1), (0, -1))]

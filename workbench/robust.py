@@ -615,7 +615,8 @@ class RobustProblem:
 
         Returns
         -------
-        The best exact answer found (``start`` when nothing beats it).
+        _Answer
+            The best exact answer found (``start`` when nothing beats it).
         """
         p0 = self.problems[0]
         key = (lambda a: a.travel) if least_travel else (lambda a: a.objective)

@@ -614,7 +614,10 @@ def _floor(wb: dict[str, Any], ga_hv_seconds: float | None) -> None:
         f"the {SPEED_GOAL:g}x goal allows {allowed}:"
     )
     fewest = max(1, int(u.get("fewest_iterations", 1)))
-    for m, label in ((1, "1 NLP simulation per point"), (fewest, "the cheapest point's")):
+    counts = [(1, "1 NLP simulation per point")]
+    if fewest > 1:
+        counts.append((fewest, "the cheapest point's"))
+    for m, label in counts:
         bare = wb["setup_seconds"] + n * (m * ts + te)
         text = label if m == 1 else f"{label} {m} Ipopt iterations"
         print(f"  {text:<46} {bare:6.1f} s ({bare + n * s * te:.1f} s)")

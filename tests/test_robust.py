@@ -225,13 +225,26 @@ def semi_traced():
     return problem, problem.trace()
 
 
+def _compass_neighbours(problem, k1, k2):
+    """Fresh exact robust evaluations one smallest compass step away from (k1, k2)."""
+    from workbench.pareto import POLISH_MIN_STEP
+
+    p0 = problem.problems[0]
+    x = p0.scaled([k1, k2])
+    for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        xn = np.clip(x + POLISH_MIN_STEP * np.array(d), 0, 1)
+        if not np.array_equal(xn, x):
+            k = p0.gains(xn)
+            yield d, problem.evaluate(float(k[0]), float(k[1]))
+
+
 def test_the_robust_polish_ends_where_no_compass_step_improves(semi_traced):
     """From gains well off the front, at ε = their own worst travel, the polish within
     the design's default budget (24 robust evaluations, every scenario each) lowers the
     worst exact TFE by more than 5 % (1.116 -> 0.998 when written) and keeps ε and the
     margin in every scenario; given budget enough, it ends where no step of the
     smallest size along ±ξ1, ±ξ2 is a feasible improvement (fresh evaluations)."""
-    from workbench.pareto import POLISH_EVALUATIONS, POLISH_MIN_STEP
+    from workbench.pareto import POLISH_EVALUATIONS
 
     problem, _ = semi_traced
     p0 = problem.problems[0]
@@ -249,32 +262,18 @@ def test_the_robust_polish_ends_where_no_compass_step_improves(semi_traced):
         polished = problem.polish(polished, eps)
     finally:
         p0.polish_evaluations = POLISH_EVALUATIONS
-    x = p0.scaled(list(polished.k))
-    for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-        xn = np.clip(x + POLISH_MIN_STEP * np.array(d), 0, 1)
-        if np.array_equal(xn, x):
-            continue
-        k = p0.gains(xn)
-        ans = problem.evaluate(float(k[0]), float(k[1]))
-        assert not (ans.status == "ok" and ans.travel <= eps and ans.objective < polished.objective)
+    for d, ans in _compass_neighbours(problem, *polished.k):
+        better = ans.status == "ok" and ans.travel <= eps and ans.objective < polished.objective
+        assert not better, (d, ans.objective - polished.objective)
 
 
 def test_robust_semi_active_points_are_compass_optima_on_the_exact_models(semi_traced):
     """The trace polishes every point: at No. 2 … N no step of the smallest compass size
     keeps every scenario's margin and the point's ε with a lower worst exact TFE. Without
     the polish (``polish=0``) both points fail this, by up to 4e-4 in TFE when written."""
-    from workbench.pareto import POLISH_MIN_STEP
-
     problem, front = semi_traced
-    p0 = problem.problems[0]
     assert all(p.status == "optimal" for p in front.points)
     for p in front.points[1:]:
-        x = p0.scaled([p.k1, p.k2])
-        for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-            xn = np.clip(x + POLISH_MIN_STEP * np.array(d), 0, 1)
-            if np.array_equal(xn, x):
-                continue
-            k = p0.gains(xn)
-            ans = problem.evaluate(float(k[0]), float(k[1]))
+        for d, ans in _compass_neighbours(problem, p.k1, p.k2):
             better = ans.status == "ok" and ans.travel <= p.epsilon and ans.objective < p.objective
             assert not better, (p.point, d, ans.objective - p.objective)

@@ -294,37 +294,49 @@ class Front:
 def compass_search(
     start: Any,
     x0: np.ndarray,
-    evaluate: Callable[[np.ndarray], Any],
-    better: Callable[[Any, Any], bool],
+    gains: Callable[[np.ndarray], np.ndarray],
+    evaluate: Callable[[float, float], Any],
+    value: Callable[[Any], float],
+    eps: float,
     budget: int,
+    least_travel: bool = False,
 ) -> Any:
     """Compass search in the scaled gains ξ ∈ [0, 1]² from an evaluated answer.
 
     Tries steps of ``POLISH_STEP`` along ±ξ1, ±ξ2 (the last successful direction first),
-    keeps the first step whose answer is ``better`` than the best so far, and halves the
-    step when none is, down to ``POLISH_MIN_STEP`` or ``budget`` evaluations.
+    keeps the first step whose answer has status ``"ok"``, travel ≤ ε and a lower
+    ``value`` (travel for ``least_travel``) than the best so far, and halves the step
+    when none does, down to ``POLISH_MIN_STEP`` or ``budget`` evaluations.
     Derivative-free on purpose: it runs on the exact model, which is what is not smooth
     (:meth:`ParetoProblem.polish`, :meth:`workbench.robust.RobustProblem.polish`).
 
     Parameters
     ----------
     start
-        The answer at ``x0`` (already evaluated).
+        The answer at ``x0`` (already evaluated): any object with ``status`` and
+        ``travel`` (m), such as a :class:`~workbench.evaluation.GainEvaluation`.
     x0
         Its scaled gains (clipped to [0, 1]²: gains on a bound may round to just outside,
         and the step back onto the bound would spend an evaluation on the same gains).
+    gains
+        ξ -> gains (k1 in N/m, k2 in N s/m).
     evaluate
-        ξ -> answer (one exact evaluation, counted against ``budget``).
-    better
-        ``better(answer, best)``: the answer is feasible and improves on ``best``.
+        (k1, k2) -> answer: one exact evaluation, counted against ``budget``.
+    value
+        answer -> the value to lower (e.g. TFE).
+    eps
+        Travel bound ε, m (not used for ``least_travel``).
     budget
         Evaluations allowed (0: ``start`` is returned as it is).
+    least_travel
+        Lower the travel instead of ``value`` (anchor No. 1).
 
     Returns
     -------
-    Any
+    object
         The best answer found (``start`` when nothing beats it).
     """
+    key = (lambda a: a.travel) if least_travel else value
     best, x = start, np.clip(np.asarray(x0, dtype=float), 0.0, 1.0)
     dirs = [np.array(d, dtype=float) for d in ((1, 0), (-1, 0), (0, 1), (0, -1))]
     h, used = POLISH_STEP, 0
@@ -334,9 +346,11 @@ def compass_search(
             xn = np.clip(x + h * d, 0.0, 1.0)
             if np.array_equal(xn, x) or used >= budget:
                 continue
-            ans = evaluate(xn)
+            k = gains(xn)
+            ans = evaluate(float(k[0]), float(k[1]))
             used += 1
-            if better(ans, best):
+            feasible = ans.status == "ok" and (least_travel or ans.travel <= eps)
+            if feasible and key(ans) < key(best):
                 best, x, moved = ans, xn, True
                 dirs.insert(0, dirs.pop(j))
                 break
@@ -798,18 +812,17 @@ class ParetoProblem:
         GainEvaluation
             The best exact evaluation found (``start`` when nothing beats it).
         """
-        key = (lambda e: e.travel) if least_travel else (lambda e: e.tfe)
-
-        def evaluate(xi: np.ndarray) -> GainEvaluation:
-            k = self.gains(xi)
-            return self.evaluate(float(k[0]), float(k[1]))
-
-        def better(ev: GainEvaluation, best: GainEvaluation) -> bool:
-            feasible = ev.status == "ok" and (least_travel or ev.travel <= eps)
-            return feasible and key(ev) < key(best)
-
         x0 = self.scaled([start.k1, start.k2])
-        return compass_search(start, x0, evaluate, better, self.polish_evaluations)
+        return compass_search(
+            start,
+            x0,
+            self.gains,
+            self.evaluate,
+            lambda e: e.tfe,
+            eps,
+            self.polish_evaluations,
+            least_travel,
+        )
 
     def _spread(self, points: list[FrontPoint]) -> list[FrontPoint]:
         """TFE and travel of each optimal point over fresh realisations of the excitation."""

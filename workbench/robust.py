@@ -619,18 +619,16 @@ class RobustProblem:
             The best exact answer found (``start`` when nothing beats it).
         """
         p0 = self.problems[0]
-        key = (lambda a: a.travel) if least_travel else (lambda a: a.objective)
-
-        def evaluate(xi: np.ndarray) -> _Answer:
-            k = p0.gains(xi)
-            return self.evaluate(float(k[0]), float(k[1]))
-
-        def better(ans: _Answer, best: _Answer) -> bool:
-            feasible = ans.status == "ok" and (least_travel or ans.travel <= eps)
-            return feasible and key(ans) < key(best)
-
-        x0 = p0.scaled(list(start.k))
-        return compass_search(start, x0, evaluate, better, p0.polish_evaluations)
+        return compass_search(
+            start,
+            p0.scaled(list(start.k)),
+            p0.gains,
+            self.evaluate,
+            lambda a: a.objective,
+            eps,
+            p0.polish_evaluations,
+            least_travel,
+        )
 
     def _record(self, no: int, eps: float, ans: _Answer | None, iters: int, t0: float):
         seconds = time.perf_counter() - t0

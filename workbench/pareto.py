@@ -70,7 +70,7 @@ __all__ = [
 log = logging.getLogger("workbench")
 TRANSCRIPTIONS = ("single_shooting", "multiple_shooting")
 TRAVEL_TOL = 2e-3  # an ε-point is settled when its exact travel lies within 0.2 % below ε
-POLISH_EVALUATIONS = 24  # exact evaluations per point of the polish, with a surrogate element
+POLISH_EVALUATIONS = 24  # exact evaluations per solve of the polish, with a surrogate element
 POLISH_STEP = 1.0 / 32  # first step of the polish in the scaled gains ξ ∈ [0, 1]²
 POLISH_MIN_STEP = 1.0 / 512  # the polish stops below this step
 
@@ -391,7 +391,7 @@ class ParetoProblem:
         The loop the stability margin is read from (default: ``exact_loop``); see
         :class:`workbench.evaluation.GainEvaluator`.
     polish
-        Exact evaluations per point for :meth:`polish` (default ``settings.polish``,
+        Exact evaluations per solve for :meth:`polish` (default ``settings.polish``,
         or 0 when that is ``None``).
     """
 

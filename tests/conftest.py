@@ -26,3 +26,20 @@ def shared_data() -> Path:
 def repo() -> Path:
     """Root of the repository."""
     return REPO
+
+
+@pytest.fixture(scope="session")
+def load_script():
+    """Import a script of the repository (not a package module) by its path from the root."""
+    import importlib.util
+    import sys
+
+    def load(relative: str):
+        path = REPO / relative
+        spec = importlib.util.spec_from_file_location(path.stem, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module  # dataclasses look their module up
+        spec.loader.exec_module(module)
+        return module
+
+    return load

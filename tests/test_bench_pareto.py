@@ -6,10 +6,8 @@ that criterion, so both are checked here without running the benchmark itself.
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,14 +17,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location(
-        "bench_pareto", REPO / "benchmarks" / "bench_pareto.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
+def bench(load_script):
+    return load_script("benchmarks/bench_pareto.py")
 
 
 def _union_area(points: np.ndarray, ref=(1.0, 1.0), n: int = 2000) -> float:

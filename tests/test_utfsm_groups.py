@@ -7,7 +7,6 @@ monotone in the current, the fitted model's are.
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -17,13 +16,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def groups():
-    spec = importlib.util.spec_from_file_location(
-        "utfsm_groups", REPO / "identification" / "utfsm_groups.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def groups(load_script):
+    return load_script("identification/utfsm_groups.py")
 
 
 @pytest.fixture(scope="module")

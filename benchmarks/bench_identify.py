@@ -57,7 +57,7 @@ class _TimeUp(Exception):
 
 
 def _numpy_model(names: list[str], separate_gamma: bool):
-    """Spencer et al. (1997) as in SCIENCE.md §5, published law forms, NumPy."""
+    """Spencer et al. (1997) as in docs/science.md §5, published law forms, NumPy."""
     ix = {n: k for k, n in enumerate(names)}
 
     def laws(p: np.ndarray, i: float) -> tuple[float, ...]:

@@ -6,7 +6,7 @@ its own child process (``multiprocessing`` spawn) so that its peak memory can be
 
 - **workbench**: ``design.pareto_problem(system).trace(system)``: the ε-constraint NLPs
   (Ipopt, exact forward sensitivities), every point re-evaluated on the exact model,
-  plus the re-evaluation of every point on three fresh seeds (SCIENCE.md §6), which
+  plus the re-evaluation of every point on three fresh seeds (docs/science.md §6), which
   NSGA-II is not asked to do; its time is counted against the workbench all the same.
 - **NSGA-II** (pymoo, the benchmark-only extra ``bench``): two variables, the same
   sinh-scaled gains ξ ∈ [0, 1]² the workbench's NLP uses (``problem.gains(ξ)``), each

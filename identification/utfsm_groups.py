@@ -6,7 +6,7 @@ it prints the stroke amplitude, the peak velocity and the largest and smallest f
 in the first and in the second half of the record, then, for the two 25 mm groups
 (the same stroke at 0.5 Hz and 0.25 Hz: the same hysteresis path, only the velocity
 halves), the change of the peak force per current. In the modified Bouc–Wen model
-(SCIENCE.md §5) the hysteretic state z follows the stroke, not the time, so on the
+(docs/science.md §5) the hysteretic state z follows the stroke, not the time, so on the
 saturated branch that change is the viscous part alone, about c0 c1/(c0 + c1) times the
 velocity change: it grows with the current wherever c0(i) and c1(i) do (the published
 laws and the studies' linear ones). The last column shows that change for the fitted

@@ -11,7 +11,7 @@ def test_matrices_follow_eqs_3_2_to_3_6_for_the_preset():
     b = seated_x_3dof()
     M, D, C = b.matrices(cs=15e3, ds=1e3)
     np.testing.assert_array_equal(M, np.diag([30.0, 40.0, 15.0]))
-    # eq. (5.6): d11 = d12 + ds, d22 = d2 + d12 + d23, d33 = d23 (SCIENCE.md §1 numbers)
+    # eq. (5.6): d11 = d12 + ds, d22 = d2 + d12 + d23, d33 = d23 (docs/science.md §1 numbers)
     np.testing.assert_allclose(
         D, [[500 + 1000, -500, 0], [-500, 150 + 500 + 200, -200], [0, -200, 200]]
     )

@@ -34,7 +34,7 @@ from workbench.excitation import (
 )
 
 FS = 200.0
-GAUSS = Spectrum.gaussian(1.5, 0.6)  # the probe spectrum of SCIENCE.md §2
+GAUSS = Spectrum.gaussian(1.5, 0.6)  # the probe spectrum of docs/science.md §2
 BAND = Spectrum.band(0.8, 8.0, f_peak=2.5, peak_gain=4.0, peak_q=2.0)  # rail-like, broad
 
 

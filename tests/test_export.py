@@ -210,7 +210,7 @@ def test_semi_active_export_runs_the_bouc_wen_observer(semi, semi_export):
     cmd_py, fa_py, states = ctrl.run(meas, return_states=True)
     _assert_commands(cmd, cmd_py, ctrl.element)  # compiled C = the policy in CasADi
     np.testing.assert_allclose(fa, sim.extra["force_desired_N"], rtol=1e-9, atol=1e-9)
-    # Damper rule (SCIENCE.md §4): zero current wherever the desired element force −F_a
+    # Damper rule (docs/science.md §4): zero current wherever the desired element force −F_a
     # does not have the sign of the stroke velocity.
     idle = -fa * meas[:, 2] <= 0
     assert 0.2 < idle.mean() < 0.9 and np.all(cmd[idle, 0] == 0.0)

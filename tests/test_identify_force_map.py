@@ -58,7 +58,7 @@ def test_dmsp20_fit_converges_within_five_percent(result, shared_data):
     raw = math.pi * 0.010**2 * p * (c["a"] * (1 - eps) ** 2 - c["b"]) - c["f0"]
     raw -= c["fe"] * (1 - np.exp(-eps / c["eps_e"]))
     model = np.maximum(raw, 0)
-    nrmse = np.linalg.norm(model - F) / np.linalg.norm(F - F.mean())  # SCIENCE.md §5
+    nrmse = np.linalg.norm(model - F) / np.linalg.norm(F - F.mean())  # docs/science.md §5
     assert nrmse == pytest.approx(res.nrmse, rel=1e-9)
     assert nrmse <= 0.05
     assert res.rmse == pytest.approx(np.sqrt(np.mean((model - F) ** 2)), rel=1e-9)
@@ -107,7 +107,7 @@ def test_pair_frequency_response_bandwidth(result):
     res, _, _ = result
     tau = res.pair["tau"]
     assert tau == 0.030
-    # First-order lag: half-power bandwidth 1/(2πτ) = 5.305 Hz (SCIENCE.md §4, Fig. 6).
+    # First-order lag: half-power bandwidth 1/(2πτ) = 5.305 Hz (docs/science.md §4, Fig. 6).
     assert res.pair["bandwidth_hz"] == pytest.approx(1 / (2 * math.pi * tau), rel=1e-4)
     f = res.frequency["f_hz"]
     gain = res.frequency["gain"]

@@ -3,7 +3,7 @@ records that carry their command input as a signal drive the element through its
 driver dynamics (the modified Bouc–Wen damper's first-order coil lag), whose time
 constant is fitted with the rest.
 
-The synthetic records come from an independent implementation of SCIENCE.md §5 (the
+The synthetic records come from an independent implementation of docs/science.md §5 (the
 modified Bouc–Wen equations typed again below in NumPy, integrated by SciPy's LSODA at
 tight tolerances, piece by piece between the input's switching instants), not from the
 simulator under test.
@@ -63,7 +63,7 @@ def _on_off(n: int, seed: int) -> np.ndarray:
 
 
 def _reference_force(p: dict[str, float], t: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Modified Bouc–Wen with coil lag (SCIENCE.md §5), independent of the workbench.
+    """Modified Bouc–Wen with coil lag (docs/science.md §5), independent of the workbench.
 
     States y, z, i_eff from y(0) = x(0), z(0) = 0, i_eff(0) = u(0); the current held at
     u_k over [t_k, t_k+1); F = c1 ẏ + k1 (x − x0). γ = β, published law forms.

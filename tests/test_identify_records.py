@@ -1,5 +1,5 @@
 """Tests of workbench.identify.records: study validation, the simulation along records,
-the published UTFSM fit's NRMSE (SCIENCE.md §5), recovery of known parameters from
+the published UTFSM fit's NRMSE (docs/science.md §5), recovery of known parameters from
 synthetic records, the UTFSM fit itself, results and installation."""
 
 from __future__ import annotations
@@ -163,7 +163,7 @@ def _published(records, velocity_column: bool = True):
 
 
 def test_published_fit_nrmse_is_0117(utfsm):
-    # SCIENCE.md §5: the published UTFSM fit averages 0.117 over the 20 records when the
+    # docs/science.md §5: the published UTFSM fit averages 0.117 over the 20 records when the
     # states start at y(0) = x(0), z(0) = 0 and the model is driven by the records as given
     _, records = utfsm
     el, recs, sub = _published(records)

@@ -2,7 +2,7 @@
 
 Sources of the numbers:
 - weighted rms of a sine: |W(f)| A / √2 with |W| from ISO 2631-1 Table 3
-  (SCIENCE.md §3) or the Annex A formula;
+  (docs/science.md §3) or the Annex A formula;
 - VDV of a sine over whole periods: ∫₀ᵀ A⁴ sin⁴ ωt dt = 3 A⁴ T / 8 (mean of sin⁴ is
   3/8), so VDV = A (3T/8)^(1/4);
 - travel of a sine: max = A, peak-to-peak = 2A, rms = A/√2;

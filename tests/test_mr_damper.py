@@ -27,7 +27,7 @@ from workbench.errors import InputError
 
 # -- the published fit in SI ----------------------------------------------------------------
 def test_published_fit_converted_to_si():
-    # SCIENCE.md §5 in N, mm, s; × 1e3 for N/mm and N s/mm, × 1e-3 for mm, × 1e6 for mm^-2
+    # docs/science.md §5 in N, mm, s; × 1e3 for N/mm and N s/mm, × 1e-3 for mm, × 1e6 for mm^-2
     p = published_utfsm_parameters()
     assert p["k1"] == pytest.approx(1238.8)
     assert p["k0"] == pytest.approx(0.1501)
@@ -42,7 +42,7 @@ def test_published_fit_converted_to_si():
 
 
 def _spencer_mm(t, s, i, amp_mm, omega):
-    """SCIENCE.md §5 in the source's units (N, mm, s): an independent implementation."""
+    """docs/science.md §5 in the source's units (N, mm, s): an independent implementation."""
     y, z = s
     x = amp_mm * math.sin(omega * t)
     xd = amp_mm * omega * math.cos(omega * t)
@@ -148,7 +148,7 @@ def test_bouc_wen_inverse_meets_reachable_forces_and_clips_the_rest():
             )
             assert top >= forces.max() - 1e-6
             assert low <= forces.min() + 1e-6
-            # against the velocity: the damper rule gives 0 A (SCIENCE.md §4)
+            # against the velocity: the damper rule gives 0 A (docs/science.md §4)
             assert float(fn["command"](-np.sign(v) * 300.0, s, x, v, p)) == 0.0
     assert checked >= 400
     assert non_monotone > 20

@@ -62,7 +62,7 @@ def test_shipped_law_fits_measured_map_within_five_percent(law, shared_data):
     assert F.size == 60  # 21 × 6 grid of the source minus its zeros (README: 0 = missing)
     eps = 1 - L / 0.300
     model = law.evaluate(p, eps)
-    nrmse = np.linalg.norm(model - F) / np.linalg.norm(F - F.mean())  # SCIENCE.md §5
+    nrmse = np.linalg.norm(model - F) / np.linalg.norm(F - F.mean())  # docs/science.md §5
     assert nrmse <= 0.05
     assert nrmse == pytest.approx(law.nrmse, rel=1e-9)
 
@@ -120,7 +120,7 @@ def test_pair_declares_states_inputs_parameters(pair, law):
         ("p2c", "Pa", 0.0, 600e3),
     ]
     names = {q.name: q for q in pair.parameters}
-    assert names["tau"].lower == 0.010 and names["tau"].upper == 0.050  # SCIENCE.md §4
+    assert names["tau"].lower == 0.010 and names["tau"].upper == 0.050  # docs/science.md §4
     assert names["p0"].upper == 300e3
     lo, hi = pair.law.contraction_range
     # Both muscles stay in the fitted range over the ±25 mm stroke.
@@ -150,7 +150,7 @@ def test_pair_geometry_signs_and_symmetry(pair, law):
     # Mirror symmetry: swapping sides and pressures reverses the force.
     assert _steady_force(pair, u[::-1].copy(), -x, p) == pytest.approx(-f, abs=1e-9)
     # Equal pressures: the pair is a positive spring (tension when stretched), so the
-    # force on mass 1, F_a = −element force, pulls it back (SCIENCE.md §4 sign convention).
+    # force on mass 1, F_a = −element force, pulls it back (docs/science.md §4 sign convention).
     fe = _steady_force(pair, np.array([300e3, 300e3]), 0.01, p)
     assert fe > 0
 

@@ -105,7 +105,7 @@ def test_the_key_follows_the_contents_of_the_files_a_design_names(tmp_path):
 
 
 def test_a_mass_variation_is_the_presets_own_scaling(tmp_path):
-    """m1 and the suspension stay, m2, m3 and the body's c, d scale with M (SCIENCE.md §1)."""
+    """m1 and the suspension stay, m2, m3 and the body's c, d scale with M (docs/science.md §1)."""
     job = load_sweep(_sweep_file(tmp_path, "small", SMALL)).jobs()[0]
     from workbench.sweep import _load_varied
 

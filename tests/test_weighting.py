@@ -2,7 +2,7 @@
 
 Sources of the numbers:
 - ISO 2631-1:1997 Table 3 (band values of Wd and Wk) and the values at 100 rad/s,
-  as given in SCIENCE.md §3;
+  as given in docs/science.md §3;
 - the Annex A formula re-implemented here with plain numpy complex arithmetic;
 - scipy.signal.lsim (exact response to a linearly interpolated input) and the
   aliasing identity of the triangle hold, H_d(e^{jωT}) = Σ_k W(j ω_k) sinc²(ω_k T / 2π);
@@ -34,7 +34,7 @@ from workbench.weighting import (
 
 INF = math.inf
 
-# Annex A parameters typed in again from SCIENCE.md §3, independently of the module:
+# Annex A parameters typed in again from docs/science.md §3, independently of the module:
 # f1, f2, f3, f4, Q4, f5, Q5, f6, Q6, K.
 ANNEX_A = {
     "Wk": (0.4, 100, 12.5, 12.5, 0.63, 2.37, 0.91, 3.35, 0.91, 1.0),
@@ -71,7 +71,7 @@ def tf_magnitude(name: str, f: float) -> float:
     return float(abs(frequency_weighting(name)(2j * np.pi * f)))
 
 
-# ISO 2631-1:1997 Table 3 at the nominal band frequencies (SCIENCE.md §3).
+# ISO 2631-1:1997 Table 3 at the nominal band frequencies (docs/science.md §3).
 TABLE_3 = [
     ("Wd", 1, 1.011),
     ("Wd", 2, 0.890),
@@ -122,7 +122,7 @@ def test_wf_keeps_the_denominator_of_ht() -> None:
     ours = np.array([frequency_weighting("Wf")(2j * np.pi * fi) for fi in f])
     np.testing.assert_allclose(ours, annex_a("Wf", f), rtol=1e-9)
     np.testing.assert_allclose(weighting_response("Wf", f), annex_a("Wf", f), rtol=1e-9)
-    # Dropping H_t whole would be ~60x too large at 2 Hz (SCIENCE.md §3).
+    # Dropping H_t whole would be ~60x too large at 2 Hz (docs/science.md §3).
     wrong = abs(annex_a("Wf", 2.0, drop_ht=True))
     assert wrong / abs(ours[f == 2.0][0]) > 50
 

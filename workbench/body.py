@@ -8,13 +8,13 @@ steering wheel) by c_j, d_j. Then (eqs 3.2–3.6) M = diag(m), and D, C are symm
 with off-diagonals −d_jk, −c_jk and diagonals d_jj = d_j + Σ_k d_jk,
 c_jj = c_j + Σ_k c_jk.
 
-Where the immovable links hang is a modelling choice (SCIENCE.md §1): on the inertial
+Where the immovable links hang is a modelling choice (docs/science.md §1): on the inertial
 frame (the paper's matrices, the default, ``anchors="inertial"``) or on the moving cab,
 which moves with the base q_s (``anchors="cab"``), as a real steering wheel does.
 
 The preset :func:`seated_x_3dof` is the paper's horizontal 3-DOF seated occupant
 (Fig. 5, §5.1) with *this project's own* illustrative parameters (the paper gives
-none; SCIENCE.md §1). :func:`seated_z_4dof` is a published vertical model.
+none; docs/science.md §1). :func:`seated_z_4dof` is a published vertical model.
 """
 
 from __future__ import annotations
@@ -270,7 +270,7 @@ class BodyModel:
         return out
 
     def scaled(self, occupant_mass: float) -> BodyModel:
-        """The same body for another occupant mass (SCIENCE.md §1).
+        """The same body for another occupant mass (docs/science.md §1).
 
         m_2..m_n and the body's own stiffness and damping scale in proportion to the
         occupant mass, so the body's natural frequencies and damping ratios are kept;
@@ -305,7 +305,7 @@ def seated_x_3dof(occupant_mass: float = 90.0) -> BodyModel:
     steering wheel by c2, d2 (hands); m3 the part not in contact with the back support
     (head and upper trunk), linked to m2 by c23, d23.
 
-    The numbers are this project's own, illustrative, for a 90 kg occupant (SCIENCE.md
+    The numbers are this project's own, illustrative, for a 90 kg occupant (docs/science.md
     §1; not from the literature): m1 = 30, m2 = 40, m3 = 15 kg; c12 = 25 kN/m,
     d12 = 500 N s/m; c23 = 8 kN/m, d23 = 200 N s/m; c2 = 2 kN/m, d2 = 150 N s/m. m2 + m3
     (55 kg) is the occupant's effective moving mass; the rest is carried by the feet
@@ -329,7 +329,7 @@ def seated_x_3dof(occupant_mass: float = 90.0) -> BodyModel:
         mass_names=("seat frame", "trunk on the backrest", "head and upper trunk"),
         occupant_mass=90.0,
         note=(
-            "Project's own illustrative parameters for a 90 kg occupant (SCIENCE.md §1), "
+            "Project's own illustrative parameters for a 90 kg occupant (docs/science.md §1), "
             "topology of the paper's Fig. 5; not from the literature."
         ),
     )

@@ -1,8 +1,8 @@
 """The closed loop of one axis as one CasADi model, simulated at a fixed step.
 
 Plant (eqs 4.3–4.9) + suspension forces (end-stop buffers past the travel limit,
-SCIENCE.md §4) + the control element and the sensor chain + the digital controller with
-its rate and dead time (:mod:`workbench.timing`, SCIENCE.md §8) + the ISO 2631-1
+docs/science.md §4) + the control element and the sensor chain + the digital controller with
+its rate and dead time (:mod:`workbench.timing`, docs/science.md §8) + the ISO 2631-1
 weighting filter of the axis (for the metrics) form one discrete-time step function,
 and a whole record is one ``mapaccum`` call: no Python loop over time.
 
@@ -18,7 +18,7 @@ suspension *with the end-stop buffers engaged* (RK4 is stable up to about 2.8; 0
 the amplitude error per step below 1e-4). The weighting filter is linear and is not
 integrated at all: it runs as its exact discretisation (matrix exponential,
 :func:`workbench.weighting.discretize`) on the sampled seat acceleration, so its
-100 Hz band-limit pole can never make the loop unstable (SCIENCE.md §3).
+100 Hz band-limit pole can never make the loop unstable (docs/science.md §3).
 
 Sign convention: F_a is the force on mass 1 (eq. 4.3); the buffers push mass 1 back
 towards the centre.
@@ -69,7 +69,7 @@ def have_compiler() -> bool:
 
 @dataclass(frozen=True)
 class EndStops:
-    """Buffers that the seat hits beyond its travel limit (SCIENCE.md §4).
+    """Buffers that the seat hits beyond its travel limit (docs/science.md §4).
 
     Parameters
     ----------
@@ -186,7 +186,7 @@ class Simulation:
 
     @property
     def tfe(self) -> float:
-        """Frequency-weighted transmissibility factor a_w(seat) / a_w(base) (SCIENCE.md §3)."""
+        """Frequency-weighted transmissibility factor a_w(seat) / a_w(base) (docs/science.md §3)."""
         ws, wb = self._steady(self.weighted_seat), self._steady(self.weighted_base)
         return float(np.sqrt(np.mean(ws**2) / np.mean(wb**2)))
 

@@ -224,7 +224,7 @@ def _lq_row(row: dict[str, Any]) -> dict[str, Any]:
 def lq_baseline(design: Design, seed: int | None = None, duration: float | None = None) -> Any:
     """The design's LQ curve with seeded white-noise runs through the shaping filter.
 
-    The runs use the design's seed and record length (SCIENCE.md §6: the LQ controller
+    The runs use the design's seed and record length (docs/science.md §6: the LQ controller
     feeds back shaping-filter states, so it is driven by white noise through the filter,
     not by the synthesised record).
     """

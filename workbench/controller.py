@@ -4,7 +4,7 @@ Primary controller (eq. 4.14): the desired force on mass 1 is
 
     F_a = K y = k1 (q1 − qs) + k2 q̇1,
 
-k1 in N/m, k2 in N s/m (SCIENCE.md §4: k1 < 0 adds stiffness, k1 > 0 removes it,
+k1 in N/m, k2 in N s/m (docs/science.md §4: k1 < 0 adds stiffness, k1 > 0 removes it,
 k2 < 0 is skyhook damping). q̇1 is measured ideally, or through the paper's
 integrated-accelerometer chain (an integrator with a high-pass, §5.1 before eq. 5.11):
 :class:`VelocitySensor` names the choice, :mod:`workbench.sensors` models the chain.

@@ -1,4 +1,4 @@
-"""Exact evaluation of gain pairs: metrics, margins and stability status (SCIENCE.md §6, §8).
+"""Exact evaluation of gain pairs: metrics, margins and stability status (docs/science.md §6, §8).
 
 Every number the workbench reports for a controlled system comes from here: the exact
 model (exact control element, exact dissipativity rule and saturation, the loop's

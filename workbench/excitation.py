@@ -1,6 +1,6 @@
 """Input vibration of the seat base: target spectra, synthesis, integration, records.
 
-What this module is for: the base excitation of paper §3 (Fig. 7) and SCIENCE.md §2.
+What this module is for: the base excitation of paper §3 (Fig. 7) and docs/science.md §2.
 A one-sided acceleration power spectral density (PSD) is given as a table or a
 parametric shape; a seeded random record with that PSD (and a target rms) is
 synthesised; it is integrated twice, drift-free, to base velocity and displacement;
@@ -1150,7 +1150,7 @@ def integrate(acc: np.ndarray, fs: float, highpass_hz: float = 0.2, order: int =
         Sample rate, Hz (> 0).
     highpass_hz
         Corner f_c of the high-pass, Hz (> 0, below fs/2). Suspension travel depends on
-        it (SCIENCE.md §1): state it with every result.
+        it (docs/science.md §1): state it with every result.
     order
         Butterworth order n, 2 … 8 (n = 1 lets the displacement drift).
 

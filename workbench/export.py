@@ -20,7 +20,7 @@ rate:
    :func:`workbench.weighting.discretize`). Zero initial filter state.
 2. The primary controller F_a = k1 (q1 − qs) + k2 q̇1_meas (eq. 4.14).
 3. The element strategy: desired element force −F_a, inverse model, dissipativity rule
-   of the element's kind and saturation at the input limits (SCIENCE.md §4), exactly
+   of the element's kind and saturation at the input limits (docs/science.md §4), exactly
    :meth:`ControlStrategy.command` with ``smoothing=None``.
 
 Where the inverse needs the element's internal state (the Bouc–Wen damper's y, z),
@@ -34,7 +34,7 @@ interpolated linearly, by classical RK4 (:func:`workbench.closed_loop.rk4_step`)
 sub-steps with h·|λ| ≤ 0.5, the accuracy rule of the closed loop, for the element's
 fastest rate found up to a stated stroke velocity. On the first call the observer
 starts at the element's initial state at the measured stroke (y = x, z = 0,
-SCIENCE.md §5). The relative velocity v = q̇1 − q̇s is taken as a *measured input*
+docs/science.md §5). The relative velocity v = q̇1 − q̇s is taken as a *measured input*
 (the damper rule and the Bouc–Wen observer need it); it is not derived. Which inputs
 a controller has is decided from the symbolic policy: v only where the command or the
 observer depends on it, the observer only where the command depends on the state.
@@ -413,7 +413,7 @@ class DigitalController:
             w_next = ad * w[0] + bd * m[1]
         fa = PrimaryController().force(ca.vertcat(m[0], v_meas), ca.DM(self.gains))
         measure = ca.Function("measure", [w, m], [fa, w_next])
-        # The element strategy: inverse, rule, saturation (SCIENCE.md §4).
+        # The element strategy: inverse, rule, saturation (docs/science.md §4).
         fd, s, x, v = ca.SX.sym("fa"), ca.SX.sym("s", ns), ca.SX.sym("x"), ca.SX.sym("v")
         command = ca.Function(
             "command", [fd, s, x, v], ca.cse([self.strategy.command(fd, s, x, v)])
@@ -1119,9 +1119,9 @@ def _readme(ctrl: DigitalController, prefix: str, meta: dict[str, Any]) -> str:
     )
     kind = ctrl.element.kind
     rule = {
-        "damper": "the dissipativity rule of a damper (SCIENCE.md §4: the desired force only "
+        "damper": "the dissipativity rule of a damper (docs/science.md §4: the desired force only "
         "where it opposes the stroke velocity, else the minimum input)",
-        "spring": "the dissipativity rule of a spring (SCIENCE.md §4: the desired force only "
+        "spring": "the dissipativity rule of a spring (docs/science.md §4: the desired force only "
         "where it opposes the stroke, else the minimum input)",
     }.get(kind, "no dissipativity rule (a force actuator can push and pull)")
     meas_rows = "\n".join(

@@ -1,7 +1,7 @@
 """LQ baselines: full-information state feedback under the modelled excitation.
 
 What this module is for: the trade-off curve that the K y fronts are held against
-(paper §1, SCIENCE.md §6). On the augmented plant of :mod:`workbench.stationary`
+(paper §1, docs/science.md §6). On the augmented plant of :mod:`workbench.stationary`
 (shaping filter with the drift-removal high-pass, body on its suspension, the ideal
 actuator's first-order force lag, and the axis weighting filter of the seat
 acceleration, built with ``control.interconnect``), ``control.lqr`` gives the state
@@ -470,7 +470,7 @@ class LqCurve:
             points.append(rec)
         return {
             "design": self.design,
-            "controller": "LQ full-information state feedback (SCIENCE.md §6)",
+            "controller": "LQ full-information state feedback (docs/science.md §6)",
             "bandwidth_hz": self.bandwidth_hz,
             "r_per_kg2": self.r,
             "weighting": self.weighting,

@@ -1,4 +1,4 @@
-"""Evaluation metrics of a seat suspension, in plain NumPy (paper §5.2, SCIENCE.md §3).
+"""Evaluation metrics of a seat suspension, in plain NumPy (paper §5.2, docs/science.md §3).
 
 The reference implementation used for reporting and testing; the CasADi versions
 used inside the optimisation are built elsewhere (``closed_loop``) and are checked
@@ -21,7 +21,7 @@ against these.
   transmissibility from Welch spectra, with the coherence (paper Fig. 11).
 
 Every metric excludes an initial transient of stated length ``transient`` (s): the
-first ``round(transient · fs)`` samples are dropped after filtering (SCIENCE.md §3).
+first ``round(transient · fs)`` samples are dropped after filtering (docs/science.md §3).
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ __all__ = [
 TravelKind = Literal["max", "peak_to_peak", "rms"]
 TRAVEL_KINDS: tuple[str, ...] = ("max", "peak_to_peak", "rms")
 
-# Welch defaults (SCIENCE.md §3): ~20 s Hann segments, 50 % overlap, at least this
+# Welch defaults (docs/science.md §3): ~20 s Hann segments, 50 % overlap, at least this
 # many averages when the record allows it.
 _SEGMENT_SECONDS = 20.0
 _MIN_AVERAGES = 8
@@ -183,7 +183,7 @@ def tfe(
     """Transmissibility factor TFE = a_w(seat) / a_w(base) (paper eq. 5.17).
 
     The ratio of the frequency-weighted rms accelerations of the seat (mass 1) and
-    of the seat base: the SEAT factor of ISO 10326-1 as a fraction (SCIENCE.md §3).
+    of the seat base: the SEAT factor of ISO 10326-1 as a fraction (docs/science.md §3).
 
     Parameters
     ----------
@@ -403,7 +403,7 @@ def iso_picture(
 
 @dataclass(frozen=True)
 class TravelStats:
-    """Suspension travel of one record (SCIENCE.md §3).
+    """Suspension travel of one record (docs/science.md §3).
 
     Parameters
     ----------
@@ -471,7 +471,7 @@ def travel(
     fs: float | None = None,
     transient: float = 0.0,
 ) -> float:
-    """Suspension travel s_t of a deflection record (SCIENCE.md §3).
+    """Suspension travel s_t of a deflection record (docs/science.md §3).
 
     Parameters
     ----------

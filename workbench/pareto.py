@@ -11,7 +11,7 @@ loop's own timing and sensor chain, and ζ_KS a smooth lower bound of the least 
 ratio of the real sampled closed loop linearised at rest, with the declared dead time τ
 and with an extra ``extra_delay`` Δτ (:class:`workbench.stability.LoopMargins`); the
 abscissa rule α(k) ≤ −σ_min is an option (``margin``). The two
-anchors come first (SCIENCE.md §6): No. 1, the least travel reachable (min s_t), and
+anchors come first (docs/science.md §6): No. 1, the least travel reachable (min s_t), and
 No. N, the least TFE with the travel at the design's limit; ε is then spread evenly
 between them (default N = 10).
 
@@ -123,7 +123,7 @@ class ParetoSettings:
     corrections
         Outer ε corrections per point after the exact re-evaluation.
     spread_seeds
-        Fresh excitation seeds every point is re-evaluated on (SCIENCE.md §6).
+        Fresh excitation seeds every point is re-evaluated on (docs/science.md §6).
     polish
         Exact-model evaluations allowed per solve for the compass search that polishes
         the NLP's answer on the exact model (:meth:`ParetoProblem.polish`); ``None``:
@@ -221,7 +221,7 @@ class FrontPoint:
         Actuator effort (see :class:`workbench.evaluation.GainEvaluation`).
     tfe_spread, travel_spread
         [min, max] of TFE and maximum travel over fresh realisations of the excitation
-        (other seeds, SCIENCE.md §6); empty when the input is a measured record.
+        (other seeds, docs/science.md §6); empty when the input is a measured record.
     tfe_mean, tfe_p95, travel_mean, travel_p95
         Mean and 95th percentile (linear interpolation between order statistics) of TFE
         and of the maximum travel (m) over those realisations; NaN without them.

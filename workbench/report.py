@@ -350,7 +350,7 @@ def _report_markdown(
         lq = (
             "\nThe LQ curve is full-information state feedback (it feeds back the shaping "
             "filter's states) on E[a_w²] + ρ E[s²] + r E[u²], evaluated in the time domain "
-            "on white noise through the shaping filter (SCIENCE.md §6).\n"
+            "on white noise through the shaping filter (docs/science.md §6).\n"
         )
     if comp.lq_sampled:
         lq += lq_sampled_section(comp, design)
@@ -522,7 +522,7 @@ def loop_section(design: Design) -> str:
         "",
         "ζ_min: the least damping ratio of the loop linearised at rest and sampled with its "
         "delay; delay margin: the largest extra dead time that keeps it stable; gain margin: "
-        "the largest factor on the command's feedback that does (SCIENCE.md §8).",
+        "the largest factor on the command's feedback that does (docs/science.md §8).",
     ]
     return "\n".join(lines)
 

@@ -1,7 +1,7 @@
 """Robust Pareto front: one front of gains for several occupants at once (issue 6, item 4).
 
 The scenarios are occupant masses M_1 … M_S of the design's body preset (its own scaling,
-SCIENCE.md §1: m2, m3 and the body's springs and dampers in proportion to the mass; the
+docs/science.md §1: m2, m3 and the body's springs and dampers in proportion to the mass; the
 seat frame, the suspension and the input unchanged). For a system of the design, each
 point of the front solves one NLP over all scenarios (the ε-constraint problem of
 paper §5.2, eqs 5.17–5.18, made robust):
@@ -118,7 +118,7 @@ def parse_robust(text: str) -> tuple[float, ...]:
 
 
 def scenario_designs(design: Design, masses: tuple[float, ...]) -> list[Design]:
-    """The design with its body preset scaled to each occupant mass (SCIENCE.md §1).
+    """The design with its body preset scaled to each occupant mass (docs/science.md §1).
 
     Parameters
     ----------

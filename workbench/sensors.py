@@ -1,4 +1,4 @@
-"""The sensor chain of the loop: what the controller measures, and how (SCIENCE.md §8).
+"""The sensor chain of the loop: what the controller measures, and how (docs/science.md §8).
 
 The primary controller (eq. 4.14) reads two signals:
 

@@ -1,7 +1,7 @@
 """Shaping filter: a rational model of the base excitation driven by white noise.
 
-What this module is for: the LQ baseline and the exact stationary evaluation (SCIENCE.md
-§6) need the excitation of paper §3 (a one-sided acceleration PSD S(f), SCIENCE.md §2)
+What this module is for: the LQ baseline and the exact stationary evaluation (docs/science.md
+§6) need the excitation of paper §3 (a one-sided acceleration PSD S(f), docs/science.md §2)
 as the output of a finite-dimensional linear system driven by white noise. This module
 fits that system, realises it as a state space with the drift-removal high-pass of
 :func:`workbench.excitation.integrate` included, and samples it exactly.
@@ -21,9 +21,9 @@ base motion exactly as :func:`workbench.excitation.integrate` makes it from a_ra
 
     a = H_hp(s) G(s) n,    v = H_hp(s)/s G(s) n,    x = H_hp(s)/s² G(s) n
 
-(H_hp the Butterworth high-pass of stated corner and order, SCIENCE.md §2), so that the
+(H_hp the Butterworth high-pass of stated corner and order, docs/science.md §2), so that the
 base displacement is stationary (without H_hp the Riccati and Lyapunov equations of
-SCIENCE.md §6 have no finite solution).
+docs/science.md §6 have no finite solution).
 
 Parametrisation and fit
 -----------------------
@@ -40,7 +40,7 @@ Jacobian, bounds on the parameters), from a deterministic start (sections log-sp
 the band) and seeded random starts; the best cost wins. The fit band is, by default, the
 union of the bands holding the central 99.9 % (0.05 % cut off each side) of the power of
 the high-passed acceleration S|H_hp|² and of the high-passed displacement
-S|H_hp|²/(2πf)⁴: with links to the inertial frame (SCIENCE.md §1) the suspension travel
+S|H_hp|²/(2πf)⁴: with links to the inertial frame (docs/science.md §1) the suspension travel
 follows the low-frequency base displacement, so the fit must hold where the displacement
 has its power, not only where the acceleration has. Outside the band, a decade either
 side, the fitted PSD is held below a ceiling (one-sided residuals in dB): the larger of

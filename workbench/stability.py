@@ -1,4 +1,4 @@
-"""Stability and robustness margins of the sampled closed loop (SCIENCE.md §6, §8).
+"""Stability and robustness margins of the sampled closed loop (docs/science.md §6, §8).
 
 What is linearised
 ------------------

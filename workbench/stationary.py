@@ -2,7 +2,7 @@
 
 What this module is for: TFE and suspension travel of a *linear* closed loop (passive,
 the primary controller K y of paper eq. 4.14 through the ideal actuator's force lag, or
-a full state feedback such as the LQ baseline of SCIENCE.md §6) under the stand-in
+a full state feedback such as the LQ baseline of docs/science.md §6) under the stand-in
 excitation modelled by a :class:`workbench.shaping.ShapingFilter`, with no simulation:
 the stationary covariance of the whole loop from one Lyapunov equation.
 

@@ -3,7 +3,7 @@
 A sweep file (``designs/sweeps/*.toml``) names a base design study, the kind of job
 (``evaluate`` or ``pareto``), the systems, fixed changes (``[set]``) and variations
 (``[vary]``) of any design key, e.g. the occupant mass (the body preset's own scaling:
-m2, m3 and the body's springs and dampers in proportion to the mass, SCIENCE.md §1),
+m2, m3 and the body's springs and dampers in proportion to the mass, docs/science.md §1),
 the excitation, the travel limit. Every combination of the variations is one job.
 
 How a variation is applied

@@ -2,7 +2,7 @@
 
 A digital controller samples its sensors at the instants t_j = j T_c (T_c = 1 / rate),
 computes the command and sends it; the element receives it ``delay`` seconds later
-(computation and bus, SCIENCE.md §8) and holds it until the next command arrives. The
+(computation and bus, docs/science.md §8) and holds it until the next command arrives. The
 held command seen by the element is therefore the controller's zero-order-hold signal
 shifted by the delay: u_el(t) = u_j for t in [t_j + τ, t_{j+1} + τ).
 

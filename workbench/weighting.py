@@ -13,9 +13,9 @@ the paper's criterion TFE_x (paper eq. 5.17, §5.2) is formed. It gives
 - :func:`discretize`, the exact first-order-hold discretisation at a sample rate,
 - :func:`apply_weighting`, filtering of a sampled signal with that discretisation,
 - :func:`axis_weighting`, the weighting of a translational seat axis (Wd for x and
-  y, Wk for z: ISO 2631-1:1997 Table 1, SCIENCE.md §3).
+  y, Wk for z: ISO 2631-1:1997 Table 1, docs/science.md §3).
 
-The formula (ISO 2631-1:1997 Annex A; SCIENCE.md §3), with s = jω and ω_i = 2π f_i::
+The formula (ISO 2631-1:1997 Annex A; docs/science.md §3), with s = jω and ω_i = 2π f_i::
 
     W   = K · H_h · H_l · H_t · H_s
     H_h = s² / (s² + ω1 s/Q1 + ω1²)                  high-pass (band limit), Q1 = 1/√2
@@ -119,7 +119,7 @@ _NAN = math.nan
 
 #: Parameters of the transfer functions, ISO 2631-1:1997 Annex A (identical in
 #: ISO 8041-1); Wb (rail vehicles) is the weighting of ISO 2631-4:2001, K = 1.024.
-#: Values as tabulated in SCIENCE.md §3. Frequencies in Hz, quality factors and K
+#: Values as tabulated in docs/science.md §3. Frequencies in Hz, quality factors and K
 #: dimensionless; ``inf`` marks a term that is absent.
 WEIGHTING_PARAMETERS: Mapping[str, WeightingParameters] = MappingProxyType(
     {
@@ -133,10 +133,10 @@ WEIGHTING_PARAMETERS: Mapping[str, WeightingParameters] = MappingProxyType(
     }
 )
 
-#: The valid weighting names, in the order of SCIENCE.md §3.
+#: The valid weighting names, in the order of docs/science.md §3.
 WEIGHTING_NAMES: tuple[str, ...] = tuple(WEIGHTING_PARAMETERS)
 
-# Translational seat axes, seated person (ISO 2631-1:1997 Table 1; SCIENCE.md §3).
+# Translational seat axes, seated person (ISO 2631-1:1997 Table 1; docs/science.md §3).
 _AXIS_WEIGHTING = MappingProxyType({"x": "Wd", "y": "Wd", "z": "Wk"})
 
 
@@ -191,7 +191,7 @@ def _factors(p: WeightingParameters) -> list[_Poly]:
 def frequency_weighting(name: str) -> control.TransferFunction:
     """Analog ISO 2631-1 frequency weighting as a transfer function.
 
-    Built from the formula of ISO 2631-1:1997 Annex A (SCIENCE.md §3),
+    Built from the formula of ISO 2631-1:1997 Annex A (docs/science.md §3),
     W(s) = K H_h H_l H_t H_s, with the terms whose frequency is infinite removed
     term by term.
 
@@ -619,7 +619,7 @@ def axis_weighting(axis: str) -> str:
     """Name of the weighting for a translational seat axis.
 
     ISO 2631-1:1997 Table 1 (principal weightings, seated person): Wd for the horizontal axes x and
-    y, Wk for the vertical axis z (SCIENCE.md §3).
+    y, Wk for the vertical axis z (docs/science.md §3).
 
     Parameters
     ----------

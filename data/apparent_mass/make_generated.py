@@ -3,7 +3,7 @@
 No measured apparent-mass data is shipped or shared with this project. This script
 makes a stand-in for the example study ``identification/body_x_apparent_mass.toml``:
 the fore-aft (x) apparent mass of the body preset ``seated_x_3dof`` (90 kg occupant,
-the project's own illustrative parameters, SCIENCE.md §1) on a rigid seat, with
+the project's own illustrative parameters, docs/science.md §1) on a rigid seat, with
 
 - the seat (mass 1) moving with the base; the force is that of the links from the seat
   to the occupant (``interface = "seat"``), the seat frame's own mass not included;

@@ -2,7 +2,7 @@
 
 The paper's measured inputs (AT1x, AT2x: tractor on road at 30 / 40 km/h; RV1x: rail
 vehicle) are not public. These are the workbench's own *stand-ins* under the same
-names (SCIENCE.md §2): smooth one-sided acceleration PSDs, (m/s²)²/Hz,
+names (docs/science.md §2): smooth one-sided acceleration PSDs, (m/s²)²/Hz,
 
 - AT1x: 85 % of the power in a Gaussian peak at 1.5 Hz, 15 % in a Gaussian at 3.5 Hz
   (σ 0.8 Hz) — tractor-like, energy mainly 0.5–5 Hz;

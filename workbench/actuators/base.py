@@ -16,7 +16,7 @@ the element transmits, positive in tension, so a damper gives ``force ≈ c v`` 
 ``x = q1 − qs`` and the force on mass 1 (the paper's F_a, eq. 4.3) is
 ``F_a = −force``. :func:`force_on_mass` and :func:`element_force` convert.
 
-The dissipativity rule of SCIENCE.md §4 in this convention: a spring or damper can
+The dissipativity rule of docs/science.md §4 in this convention: a spring or damper can
 only realise a desired element force that has the sign of the stroke (spring) or of
 the stroke velocity (damper); otherwise the input goes to its minimum.
 """
@@ -108,7 +108,7 @@ class ControlElement(ABC):
     name
         Model name as used in study files (e.g. ``"bouc_wen_modified"``).
     kind
-        ``"spring"``, ``"damper"`` or ``"actuator"``: which rule of SCIENCE.md §4 the
+        ``"spring"``, ``"damper"`` or ``"actuator"``: which rule of docs/science.md §4 the
         command strategy applies.
     states
         Names of the internal states (may be empty).
@@ -233,7 +233,7 @@ class ControlElement(ABC):
     def command(self, f_desired: Sym, s: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
         """Input that the control strategy sends for a desired element force.
 
-        Applies the rule of SCIENCE.md §4 for the element's :attr:`kind` (in the
+        Applies the rule of docs/science.md §4 for the element's :attr:`kind` (in the
         element convention: a spring realises only ``f_desired · x > 0``, a damper only
         ``f_desired · v > 0``, else its minimum input), then saturation.
 

@@ -1,10 +1,10 @@
-"""Magneto-rheological (MR) damper models (SCIENCE.md §5, paper §4 and Fig. 6).
+"""Magneto-rheological (MR) damper models (docs/science.md §5, paper §4 and Fig. 6).
 
 Two control elements of kind ``"damper"`` behind :class:`~workbench.actuators.base.ControlElement`:
 
 * :class:`BoucWenDamper` (``"bouc_wen_modified"``): the modified Bouc–Wen model of
   Spencer, Dyke, Sain and Carlson (1997), "Phenomenological model for magnetorheological
-  dampers", J. Eng. Mech. 123(3), exactly as written in SCIENCE.md §5, with
+  dampers", J. Eng. Mech. 123(3), exactly as written in docs/science.md §5, with
   current-dependent α, β (= γ by default), c0, c1 and an optional first-order coil lag.
   Its nominal values are the UTFSM fit published with the measured records, converted
   to SI (see :func:`published_utfsm_parameters`).
@@ -60,7 +60,7 @@ __all__ = [
 CURRENT_LAWS: dict[str, int] = {"constant": 1, "linear": 2, "quadratic": 3, "exponential": 2}
 
 #: The UTFSM fit of the modified Bouc–Wen model as published with the records, in the
-#: source's units N, mm, s (SCIENCE.md §5): A = 300, n = 2, γ = β, i in A.
+#: source's units N, mm, s (docs/science.md §5): A = 300, n = 2, γ = β, i in A.
 PUBLISHED_UTFSM_MM: dict[str, Any] = {
     "A": 300.0,
     "n": 2.0,
@@ -88,7 +88,7 @@ _LAW_LIMITS = {"alpha": 1e6, "beta": 1e9, "gamma": 1e9, "c0": 1e6, "c1": 1e6}
 
 
 def published_utfsm_parameters() -> dict[str, float]:
-    """The published UTFSM fit (SCIENCE.md §5) converted to SI, default law forms.
+    """The published UTFSM fit (docs/science.md §5) converted to SI, default law forms.
 
     Conversion from (N, mm, s) with lengths x, y, z in m (z carries the unit of a
     displacement, A is dimensionless):
@@ -167,7 +167,7 @@ def _as_constant(value: Any) -> float | None:
 
 
 def bouc_wen_rate(z: Any, v_rel: Any, A: Any, beta: Any, gamma: Any, n: Any) -> Any:
-    """Rate of the Bouc–Wen hysteresis variable (Spencer et al. 1997, SCIENCE.md §5).
+    """Rate of the Bouc–Wen hysteresis variable (Spencer et al. 1997, docs/science.md §5).
 
     ``ż = −γ |v| z |z|^(n−1) − β v |z|^n + A v`` with ``v`` the relative velocity that
     drives the hysteresis (for the MR damper ``ẋ − ẏ``). The Noël–Schoukens benchmark
@@ -389,7 +389,7 @@ def _coil_lag_parameter() -> Parameter:
 
 
 class BoucWenDamper(ControlElement):
-    """Modified Bouc–Wen MR damper (Spencer et al. 1997), SCIENCE.md §5, SI units.
+    """Modified Bouc–Wen MR damper (Spencer et al. 1997), docs/science.md §5, SI units.
 
     States ``y`` (m, internal displacement), ``z`` (m, hysteresis variable) and, with a
     coil lag, ``i_eff`` (A). With stroke ``x`` and stroke velocity ``v = ẋ``:
@@ -717,7 +717,7 @@ class BoucWenDamper(ControlElement):
             return ro[0] * phi + ro[1] * (x - ro[2])
 
         def initial_state(x0: Any, v0: Any, rho: Any) -> Any:
-            # SCIENCE.md §5: y(0) = x(0), z(0) = 0 (what gives the published 0.117)
+            # docs/science.md §5: y(0) = x(0), z(0) = 0 (what gives the published 0.117)
             return 0 * x0 if drop_y else ca.vertcat(x0, 0 * x0)
 
         dyn = ("a", "b") + (() if drop_y else ("kappa0",)) + ("beta",)
@@ -751,7 +751,7 @@ class BoucWenDamper(ControlElement):
 
     # -- ControlElement -------------------------------------------------------------------
     def initial_state(self, x0: float, v0: float, u0: np.ndarray, p: Sym | np.ndarray) -> Sym:
-        """``y = x0``, ``z = 0`` (SCIENCE.md §5) and, with a lag, ``i_eff = u0``."""
+        """``y = x0``, ``z = 0`` (docs/science.md §5) and, with a lag, ``i_eff = u0``."""
         u = ca.DM(u0) if not isinstance(u0, ca.SX | ca.MX) else u0
         parts = [x0, 0 * x0]
         if self.coil_lag:

@@ -1,5 +1,5 @@
 """Pneumatic muscle pair: the static force law of one fluidic muscle and two muscles
-pulling against each other across the seat (SCIENCE.md §4–5, paper §5.2 and Fig. 6).
+pulling against each other across the seat (docs/science.md §4–5, paper §5.2 and Fig. 6).
 
 Force law of one muscle
 -----------------------
@@ -44,11 +44,11 @@ Muscle 1 pulls mass 1 towards −x, muscle 2 towards +x, so in the element conve
 
     element force = F(p1, ε1) − F(p2, ε2).
 
-Pressures follow the valve commands through first-order dynamics (SCIENCE.md §4,
+Pressures follow the valve commands through first-order dynamics (docs/science.md §4,
 τ = 10–50 ms): dp_i/dt = (p_ic − p_i)/τ; states ``p1, p2`` (Pa), inputs ``p1c, p2c``
 (Pa) in [0, p_max] (DMSP-20: 6 bar gauge = 600 kPa, a constructor argument).
 
-Inverse (co-contraction, SCIENCE.md §4)
+Inverse (co-contraction, docs/science.md §4)
 ---------------------------------------
 One force, two pressures: p1 = p0 + Δp, p2 = p0 − Δp around the bias p0 (a design
 parameter). The static law at the *commanded* pressures (the steady state of the
@@ -467,7 +467,7 @@ class MusclePair(ControlElement):
         """``tau`` (s), ``p0`` (Pa), ``eps_mount`` (1)."""
         lo, hi = self._mount_bounds
         return (
-            # SCIENCE.md §4: valve-to-muscle pressure dynamics of 10–50 ms.
+            # docs/science.md §4: valve-to-muscle pressure dynamics of 10–50 ms.
             Parameter("tau", "s", 0.010, 0.050, 0.030, "pressure time constant"),
             Parameter(
                 "p0", "Pa", 0.0, self.max_pressure / 2, self.max_pressure / 2, "co-contraction bias"

@@ -7,7 +7,7 @@ of the mechanism (a variable-lever or variable-length leaf spring, say). It has 
 internal state: the stiffness is taken to follow the command at once.
 
 Inverse: u = f⁻¹(x, F), derived symbolically from the force law (CasADi derivative of
-the affine law in u, not retyped). The spring rule of SCIENCE.md §4 (eq. 4.15 in the
+the affine law in u, not retyped). The spring rule of docs/science.md §4 (eq. 4.15 in the
 workbench's sign convention) comes from :meth:`ControlElement.command`: a spring can
 only realise an element force with the sign of the stroke (F·x > 0, i.e. F_a pulling
 mass 1 back towards the base's position); otherwise the input goes to k_min, and any
@@ -38,7 +38,7 @@ class AdjustableSpring(ControlElement):
     k_min, k_max
         Stiffness range of the mechanism (N/m), 0 ≤ k_min < k_max. The defaults
         (1–40 kN/m, around the passive horizontal suspension's 10–20 kN/m of
-        SCIENCE.md §1) are illustrative, not from a data sheet.
+        docs/science.md §1) are illustrative, not from a data sheet.
 
     Attributes
     ----------

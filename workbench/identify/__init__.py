@@ -1,4 +1,4 @@
-"""Identification of control elements from measured data (SCIENCE.md §5).
+"""Identification of control elements from measured data (docs/science.md §5).
 
 Two shapes of study: record-based (force records along a measured motion, fitted by
 simulating the element over each whole record; :mod:`workbench.identify.records`) and

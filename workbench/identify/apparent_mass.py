@@ -26,7 +26,7 @@ frequency domain,
 and F = Σ_j (c_1j + jω d_1j)(q_s − q_j) [+ Σ_j (c_j + jω d_j)(q_s − q_j) for
 ``"platform"``]. ``anchors = "cab"`` (default here) lets the links to immovable parts
 (hands on the steering wheel, c_j, d_j) move with the platform, as they do on a test
-rig; ``"inertial"`` ties them to the ground (the paper's form for a vehicle, SCIENCE.md
+rig; ``"inertial"`` ties them to the ground (the paper's form for a vehicle, docs/science.md
 §1). The complex algebra is written as real and imaginary parts: the complex system
 becomes the real one [[K_r, −K_i], [K_i, K_r]] [Re q; Im q] = [Re b; Im b], built and
 solved symbolically in CasADi from the body's parameters, so the same expressions give
@@ -52,7 +52,7 @@ Fit
 * Standard errors: Gauss–Newton covariance ``s² (JᵀJ)⁻¹`` in θ with
   ``s² = ‖r‖²/(m − p)``, projected on the constraint's null space when the total mass is
   fixed (then p counts one parameter fewer), and SE(p) = p SE(θ) (delta method).
-* Fit measures: NRMSE of the magnitude and of the phase (SCIENCE.md §5's definition,
+* Fit measures: NRMSE of the magnitude and of the phase (docs/science.md §5's definition,
   ‖model − meas‖₂/‖meas − mean(meas)‖₂, over the fitted frequencies).
 
 The result (:class:`ApparentMassResult`) is written to ``results/<study>/`` and, with
@@ -892,7 +892,7 @@ class ApparentMassResult:
     rms_log_magnitude, rms_phase_rad
         Root mean square of the log-magnitude (Np ≈ relative) and phase (rad) errors.
     nrmse_magnitude, nrmse_phase
-        NRMSE of |H| and of the phase (SCIENCE.md §5's definition).
+        NRMSE of |H| and of the phase (docs/science.md §5's definition).
     dof
         Residuals minus effective free parameters.
     condition_number

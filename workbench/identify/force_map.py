@@ -1,4 +1,4 @@
-"""Fit a muscle force law to a measured static force map (SCIENCE.md §5).
+"""Fit a muscle force law to a measured static force map (docs/science.md §5).
 
 A force-map study is a TOML file (keys below; any other key is refused)::
 
@@ -30,7 +30,7 @@ coefficients scaled by their starting values, bounds from
 least-squares fit with cvxpy of the coefficients in which the law is linear, the others
 (``eps_e`` of the Tondu–Lopez law) fixed on a grid, keeping the best. Standard errors
 come from the Gauss–Newton covariance σ² (JᵀJ)⁻¹, σ² = RSS/(N − n). The fit measure is
-SCIENCE.md §5's NRMSE, ‖F_model − F_meas‖₂ / ‖F_meas − mean(F_meas)‖₂, applied to the
+docs/science.md §5's NRMSE, ‖F_model − F_meas‖₂ / ‖F_meas − mean(F_meas)‖₂, applied to the
 map's measured points (the model with its ``max(0, ·)``). A leave-one-length-out check
 refits without each measured length and predicts it, to show how the law interpolates.
 """
@@ -557,7 +557,7 @@ def fit_force_map(
 
 
 def _nrmse(model: np.ndarray, measured: np.ndarray) -> float:
-    """SCIENCE.md §5: ‖F_model − F_meas‖₂ / ‖F_meas − mean(F_meas)‖₂."""
+    """docs/science.md §5: ‖F_model − F_meas‖₂ / ‖F_meas − mean(F_meas)‖₂."""
     den = float(np.linalg.norm(measured - measured.mean()))
     return float(np.linalg.norm(model - measured)) / den if den > 0 else math.inf
 
@@ -588,7 +588,7 @@ class ForceMapResult:
     iterations
         Ipopt iterations.
     nrmse
-        NRMSE over the measured points (SCIENCE.md §5), dimensionless.
+        NRMSE over the measured points (docs/science.md §5), dimensionless.
     rmse, max_error
         RMS and largest absolute error over the measured points (N).
     points
@@ -775,7 +775,7 @@ class ForceMapResult:
             + (f", r0 = {self.law.inner_radius} m" if self.law.inner_radius else ""),
             f"- solver: Ipopt, status `{self.status}`, {self.iterations} iterations, "
             f"start from the convex cvxpy fit",
-            f"- NRMSE over the measured points: **{self.nrmse:.4f}** (SCIENCE.md §5); "
+            f"- NRMSE over the measured points: **{self.nrmse:.4f}** (docs/science.md §5); "
             f"RMSE {self.rmse:.2f} N, largest error {self.max_error:.2f} N",
             "",
             "## Coefficients (standard errors from the Gauss–Newton covariance)",

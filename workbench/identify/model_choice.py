@@ -29,7 +29,7 @@ Information criteria
 --------------------
 The fit minimises ``RSS = Σ_j NRMSE_j²`` over the fit records, the sum of squares of the
 residuals ``r = (F_model − F_meas)/‖F_meas − mean(F_meas)‖₂`` of record j over its
-evaluated samples (SCIENCE.md §5). That is the maximum-likelihood estimate under
+evaluated samples (docs/science.md §5). That is the maximum-likelihood estimate under
 independent Gaussian residuals ``r ~ N(0, σ²)`` (each record's force noise in proportion
 to its force range); with σ² at its estimate ``RSS/N`` the log-likelihood is
 ``ln L = −N/2 (ln(2π RSS/N) + 1)``, and without the terms all candidates share on the
@@ -504,7 +504,7 @@ class ModelChoiceResult:
             "converged": self.converged,
             "install_as": self.install_as,
             "definitions": {
-                "rss": "sum over the fit records of NRMSE^2 (SCIENCE.md §5)",
+                "rss": "sum over the fit records of NRMSE^2 (docs/science.md §5)",
                 "n": "evaluated samples of the fit records (warm-up left out)",
                 "k": "free parameters",
                 "aic": "N ln(RSS/N) + 2k",
@@ -569,7 +569,7 @@ class ModelChoiceResult:
             f"`--install` writes it as data/actuators/{self.install_as}.json",
             "- every candidate fitted to the same fit records and evaluated on the same "
             "validation records; NRMSE = ‖F_model − F_meas‖₂/‖F_meas − mean‖₂ per record "
-            "(SCIENCE.md §5), means over records",
+            "(docs/science.md §5), means over records",
             "- RSS = Σ NRMSE² over the fit records (what the fit minimises), N = evaluated "
             "fit samples, k = free parameters; AIC = N ln(RSS/N) + 2k, BIC = N ln(RSS/N) "
             "+ k ln N (Gaussian residuals, σ² at its estimate; Akaike 1974, Schwarz 1978)",

@@ -1,9 +1,9 @@
-"""Record-based identification of control elements (SCIENCE.md §5).
+"""Record-based identification of control elements (docs/science.md §5).
 
 A study (TOML) names a model, a folder of measured records (stroke, velocity and force
 against time, each at one constant command input) and the role of each record: fitted
 or held out for validation. The fit simulates the element along the measured motion
-over each whole record (not one step ahead) from y(0) = x(0), z(0) = 0 (SCIENCE.md §5),
+over each whole record (not one step ahead) from y(0) = x(0), z(0) = 0 (docs/science.md §5),
 all fit records at once, and minimises ``½ Σ_records NRMSE²``: the residual of record j
 is ``(F_model − F_meas)/‖F_meas − mean(F_meas)‖₂`` on its evaluated samples, so each
 record weighs like its NRMSE.
@@ -18,7 +18,7 @@ Method
   chains run in parallel (``map(..., "thread")``).
   Sub-steps per record: enough that ``h ≤ max_substep`` and that the stiffest
   hysteresis mode allowed stays inside RK4's stability region,
-  ``κ_b(i) · max|v| · h ≤ stability_factor`` (SCIENCE.md §6: time constants near
+  ``κ_b(i) · max|v| · h ≤ stability_factor`` (docs/science.md §6: time constants near
   0.3 ms at 100 mm/s), with ``κ_b(i)`` = ``kappa_margin`` × the start model's κ at
   the record's current; the fit holds both hysteresis branches below κ_b as
   constraints (``BoucWenDamper.stiffness_constraints``). The result reports the change
@@ -255,7 +255,7 @@ class FitOptions:
     max_substep
         Largest sub-step (s), default 1e-3.
     reference
-        Evaluate the published UTFSM fit on the same records (SCIENCE.md §5), default True.
+        Evaluate the published UTFSM fit on the same records (docs/science.md §5), default True.
     threads
         Threads per record map, default the number of CPUs.
     model_options
@@ -946,7 +946,7 @@ def _mask(rec: MeasuredRecord, warmup: float, source: str | None = None) -> np.n
 
 
 def nrmse(model: np.ndarray, measured: np.ndarray) -> float:
-    """NRMSE of SCIENCE.md §5: ‖F_model − F_meas‖₂ / ‖F_meas − mean(F_meas)‖₂.
+    """NRMSE of docs/science.md §5: ‖F_model − F_meas‖₂ / ‖F_meas − mean(F_meas)‖₂.
 
     Parameters
     ----------
@@ -1489,7 +1489,7 @@ def simulate_force(
     threads: int = 1,
     fixed: dict[str, float] | None = None,
 ) -> list[np.ndarray]:
-    """Element force (N) along each record, from y(0) = x(0), z(0) = 0 (SCIENCE.md §5).
+    """Element force (N) along each record, from y(0) = x(0), z(0) = 0 (docs/science.md §5).
 
     Parameters
     ----------
@@ -1970,7 +1970,7 @@ class RecordFit:
     file, role, current
         As in the study (current in A).
     nrmse
-        NRMSE of the fitted model (SCIENCE.md §5) over the evaluated samples.
+        NRMSE of the fitted model (docs/science.md §5) over the evaluated samples.
     nrmse_reference
         NRMSE of the published UTFSM fit on the same samples, by the same code, driven
         by the records as given (the v column where there is one, as the fit was
@@ -2355,7 +2355,7 @@ def _report(result: IdentificationResult) -> str:
             text += f"; on the same input {fmt(result.reference_mean_nrmse_same_input(role))}"
         lines.append(text + ")")
     lines += [
-        f"- NRMSE = ‖F_model − F_meas‖₂/‖F_meas − mean‖₂ (SCIENCE.md §5), warm-up "
+        f"- NRMSE = ‖F_model − F_meas‖₂/‖F_meas − mean‖₂ (docs/science.md §5), warm-up "
         f"{result.warmup:g} s excluded; states start at y(0) = x(0), z(0) = 0.",
         f"- integrator: {result.integrator.get('scheme')}; step halving changes NRMSE by at "
         f"most {result.integrator.get('step_halving_max_change', float('nan')):.2g}",
@@ -2660,7 +2660,7 @@ def fit_records(
         else:
             f_ref = f_ref_same
         ref_info = {
-            "name": "published UTFSM fit (SCIENCE.md §5), SI",
+            "name": "published UTFSM fit (docs/science.md §5), SI",
             "model": ref_el.name,
             "parameters": dict(zip(ref_el.parameter_names, map(float, ref_p), strict=True)),
         }
@@ -2831,7 +2831,7 @@ def install_fit(
             for r in result.records
         ],
         "nrmse_definition": "||F_model - F_meas||_2 / ||F_meas - mean(F_meas)||_2 per record, "
-        f"warm-up {result.warmup:g} s excluded (SCIENCE.md §5)",
+        f"warm-up {result.warmup:g} s excluded (docs/science.md §5)",
         **(extra or {}),
     }
     return install_text(path, json.dumps(json_safe(payload), indent=2) + "\n", force)

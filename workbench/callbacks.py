@@ -47,35 +47,81 @@ class JacobianCallback(ca.Callback):
         self.construct(name, {"enable_fd": False})
 
     def output(self, x: np.ndarray) -> np.ndarray:
-        """y at x (length ``n_out``)."""
+        """y at x (length ``n_out``).
+
+        Parameters
+        ----------
+        x
+            Point of evaluation (length ``n_in``).
+        """
         raise NotImplementedError
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        """∂y/∂x at x (``n_out`` × ``n_in``)."""
+        """∂y/∂x at x (``n_out`` × ``n_in``).
+
+        Parameters
+        ----------
+        x
+            Point of evaluation (length ``n_in``).
+        """
         raise NotImplementedError
 
     # -- the CasADi callback protocol -----------------------------------------------------
-    def get_n_in(self) -> int:  # noqa: D102 - CasADi callback protocol
+    def get_n_in(self) -> int:
         return 1
 
-    def get_n_out(self) -> int:  # noqa: D102
+    def get_n_out(self) -> int:
         return 1
 
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:  # noqa: D102
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        """Dense column of ``n_in`` (CasADi callback protocol).
+
+        Parameters
+        ----------
+        i
+            Index of the input (CasADi callback protocol; one input).
+        """
         return ca.Sparsity.dense(self.n_in, 1)
 
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:  # noqa: D102
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        """Dense column of ``n_out`` (CasADi callback protocol).
+
+        Parameters
+        ----------
+        i
+            Index of the output (CasADi callback protocol; one output).
+        """
         return ca.Sparsity.dense(self.n_out, 1)
 
-    def eval(self, arg):  # noqa: D102
+    def eval(self, arg):
+        """y = :meth:`output` at the input (CasADi callback protocol).
+
+        Parameters
+        ----------
+        arg
+            The inputs as CasADi passes them (one dense column).
+        """
         x = np.asarray(arg[0], dtype=float).ravel()
         return [ca.DM(np.asarray(self.output(x), dtype=float).reshape(self.n_out, 1))]
 
-    def has_jacobian(self) -> bool:  # noqa: D102
+    def has_jacobian(self) -> bool:
         return True
 
-    def get_jacobian(self, name, inames, onames, opts):  # noqa: D102
+    def get_jacobian(self, name, inames, onames, opts):
         # CasADi keeps only a reference: the Python object must outlive the NLP.
+        """The callback of ∂y/∂x (CasADi callback protocol).
+
+        Parameters
+        ----------
+        name
+            Name CasADi gives the Jacobian function.
+        inames
+            Names of its inputs (CasADi protocol; unused).
+        onames
+            Names of its outputs (CasADi protocol; unused).
+        opts
+            Options CasADi passes (unused).
+        """
         self._jacobian_callback = _Jacobian(self, name)
         return self._jacobian_callback
 
@@ -157,8 +203,22 @@ class CachedCallback(JacobianCallback):
             self.calls += 1
         return self._val, self._jac
 
-    def output(self, x: np.ndarray) -> np.ndarray:  # noqa: D102 - see JacobianCallback
+    def output(self, x: np.ndarray) -> np.ndarray:
+        """y at x, from the cache of :meth:`values`.
+
+        Parameters
+        ----------
+        x
+            Point of evaluation (length ``n_in``).
+        """
         return self.values(x)[0]
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:  # noqa: D102
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """∂y/∂x at x, from the cache of :meth:`values`.
+
+        Parameters
+        ----------
+        x
+            Point of evaluation (length ``n_in``).
+        """
         return self.values(x)[1]

@@ -32,6 +32,7 @@ import numpy as np
 
 from workbench.actuators.base import ControlElement
 from workbench.errors import InputError
+from workbench.limits import MAX_GAIN
 
 __all__ = ["PrimaryController", "VelocitySensor", "ControlStrategy", "parse_gains", "check_gains"]
 
@@ -42,7 +43,15 @@ class PrimaryController:
 
     def force(self, y: ca.SX, k: ca.SX) -> ca.SX:
         """Desired force on mass 1 (N) from measurements ``y = [q1 − qs, q̇1]`` (m, m/s)
-        and gains ``k = [k1, k2]`` (N/m, N s/m)."""
+        and gains ``k = [k1, k2]`` (N/m, N s/m).
+
+        Parameters
+        ----------
+        y
+            Measurements [q1 − qs, q̇1], m and m/s.
+        k
+            Gains [k1, k2], N/m and N s/m.
+        """
         return k[0] * y[0] + k[1] * y[1]  # eq. (4.14)
 
 
@@ -108,6 +117,17 @@ class ControlStrategy:
         """Element input for a desired force on mass 1 ``fa_desired`` (N).
 
         ``s`` the element state, ``x = q1 − qs`` (m), ``v = q̇1 − q̇s`` (m/s).
+
+        Parameters
+        ----------
+        fa_desired
+            Desired force on mass 1, N.
+        s
+            The element's state.
+        x
+            Stroke q1 − qs, m.
+        v
+            Stroke velocity q̇1 − q̇s, m/s.
         """
         el, p = self.element, ca.DM(self.parameters)
         if self.fixed is not None:
@@ -181,8 +201,6 @@ def check_gains(gains: tuple[float, float], where: str) -> tuple[float, float]:
     InputError
         A gain that is not finite or larger in size than :data:`workbench.limits.MAX_GAIN`.
     """
-    from workbench.limits import MAX_GAIN
-
     for name, unit, value in (("k1", "N/m", gains[0]), ("k2", "N s/m", gains[1])):
         if not math.isfinite(value) or abs(value) > MAX_GAIN:
             raise InputError(

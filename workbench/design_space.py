@@ -108,7 +108,18 @@ class DesignSpace:
         design: tuple[tuple[str, float, float], ...],
         gain_scale: tuple[float, float],
     ) -> DesignSpace:
-        """From the gains' bounds (``None``: no controller) and the design bounds."""
+        """From the gains' bounds (``None``: no controller) and the design bounds.
+
+        Parameters
+        ----------
+        gains
+            Bounds ((k1 lo, k1 hi), (k2 lo, k2 hi)) in N/m and N s/m, or ``None`` for a
+            front without a controller.
+        design
+            The seat's varied parameters as (name, lo, hi): ``cs`` in N/m, ``ds`` in N s/m.
+        gain_scale
+            Scale (c1, c2) of the gains' sinh map, N/m and N s/m.
+        """
         names, lo, hi = [], [], []
         if gains is not None:
             for name, (a, b) in zip(GAIN_UNITS, gains, strict=True):
@@ -156,7 +167,13 @@ class DesignSpace:
         return c, np.arcsinh(lo / c), np.arcsinh(hi / c)
 
     def values(self, xi: np.ndarray) -> np.ndarray:
-        """The decision variables (their units) at scaled ξ ∈ [0, 1]^size."""
+        """The decision variables (their units) at scaled ξ ∈ [0, 1]^size.
+
+        Parameters
+        ----------
+        xi
+            Scaled decision variables ξ ∈ [0, 1]^size.
+        """
         xi = np.asarray(xi, dtype=float).ravel()
         c, a, b = self._gain_ab()
         m = c.size
@@ -166,7 +183,13 @@ class DesignSpace:
         return np.concatenate([gains, design])
 
     def scaled(self, values: np.ndarray) -> np.ndarray:
-        """Scaled ξ of the decision variables ``values``."""
+        """Scaled ξ of the decision variables ``values``.
+
+        Parameters
+        ----------
+        values
+            Decision variables in their units (:meth:`units`).
+        """
         v = np.asarray(values, dtype=float).ravel()
         c, a, b = self._gain_ab()
         m = c.size
@@ -176,7 +199,13 @@ class DesignSpace:
         return np.concatenate([(np.arcsinh(v[:m] / c) - a) / (b - a), design])
 
     def derivative(self, xi: np.ndarray) -> np.ndarray:
-        """d values / d ξ (diagonal of the map's Jacobian) at ξ."""
+        """d values / d ξ (diagonal of the map's Jacobian) at ξ.
+
+        Parameters
+        ----------
+        xi
+            Scaled decision variables ξ ∈ [0, 1]^size.
+        """
         xi = np.asarray(xi, dtype=float).ravel()
         c, a, b = self._gain_ab()
         m = c.size
@@ -186,7 +215,13 @@ class DesignSpace:
         return np.concatenate([dg, dd])
 
     def expr(self, xi: ca.MX) -> tuple[ca.MX, ca.MX]:
-        """The values and d values / dξ (columns) as CasADi expressions of ξ."""
+        """The values and d values / dξ (columns) as CasADi expressions of ξ.
+
+        Parameters
+        ----------
+        xi
+            Scaled decision variables ξ as a CasADi expression.
+        """
         c, a, b = self._gain_ab()
         m = c.size
         lo, hi = np.array(self.lower[m:]), np.array(self.upper[m:])
@@ -204,23 +239,47 @@ class DesignSpace:
 
     # -- the parts of a decision vector ---------------------------------------------------
     def gains(self, values: np.ndarray) -> tuple[float, float]:
-        """(k1, k2) of a decision vector (zeros for the passive seat's front)."""
+        """(k1, k2) of a decision vector (zeros for the passive seat's front).
+
+        Parameters
+        ----------
+        values
+            Decision variables in their units.
+        """
         v = np.asarray(values, dtype=float).ravel()
         return (float(v[0]), float(v[1])) if self.controlled else (0.0, 0.0)
 
     def design(self, values: np.ndarray) -> dict[str, float]:
-        """The seat parameters of a decision vector, ``{name: value}``."""
+        """The seat parameters of a decision vector, ``{name: value}``.
+
+        Parameters
+        ----------
+        values
+            Decision variables in their units.
+        """
         v = np.asarray(values, dtype=float).ravel()
         m = 2 if self.controlled else 0
         return {n: float(x) for n, x in zip(self.design_names, v[m:], strict=True)}
 
     def named(self, values: np.ndarray) -> dict[str, float]:
-        """``{name: value}`` of every decision variable."""
+        """``{name: value}`` of every decision variable.
+
+        Parameters
+        ----------
+        values
+            Decision variables in their units.
+        """
         v = np.asarray(values, dtype=float).ravel()
         return {n: float(x) for n, x in zip(self.names, v, strict=True)}
 
     def vector(self, named: Mapping[str, float]) -> np.ndarray:
-        """The decision vector from ``{name: value}`` (every name of the space)."""
+        """The decision vector from ``{name: value}`` (every name of the space).
+
+        Parameters
+        ----------
+        named
+            ``{name: value}`` of every decision variable, in its unit.
+        """
         return np.array([float(named[n]) for n in self.names])
 
     def corners(self) -> list[np.ndarray]:

@@ -33,7 +33,7 @@ from workbench.closed_loop import ClosedLoop, Simulation
 from workbench.errors import InputError
 from workbench.limits import MAX_GAIN
 from workbench.metrics import iso_picture, record_statistics
-from workbench.stability import LinearisedLoop, LoopMargins, Margins
+from workbench.stability import DELAY_SEARCH_MAX, LinearisedLoop, LoopMargins, Margins
 
 __all__ = [
     "GainEvaluation",
@@ -214,6 +214,18 @@ def record_spread(
 
     A record on which the loop diverges counts as infinite TFE, travel and contacts.
 
+    Parameters
+    ----------
+    evaluator
+        The design's evaluator (its loop, transient and margin rule).
+    motions
+        The fresh records as (q_s in m, q̇_s in m/s, q̈_s in m/s²), each as long as the
+        design's record.
+    k1
+        Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
+    k2
+        Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+
     Returns
     -------
     dict
@@ -251,6 +263,15 @@ def demand_within_range(loop: ClosedLoop, sim: Simulation, tolerance: float = 1e
     maximum pressure), taken on 101 strokes over the record's range and interpolated.
     Samples after the transient; ``tolerance`` N of slack at the range's ends.
 
+    Parameters
+    ----------
+    loop
+        The closed loop the simulation ran in (its element and parameters).
+    sim
+        The simulated record (with ``force_desired_N`` among its extra channels).
+    tolerance
+        Slack at the ends of the reachable range, N.
+
     Returns
     -------
     float
@@ -287,6 +308,17 @@ def ring_down_motion(
     for a body whose links hang on the cab, a base moving at constant speed excites
     nothing, while stopping a base that a braking pulse left at 5 m/s within ``RING_STOP``
     would be a 100 m/s² shock of the ring-down's own making.
+
+    Parameters
+    ----------
+    qs
+        The record's last base displacement, m.
+    qs_dot
+        Its last base velocity, m/s.
+    fs
+        Sample rate, Hz.
+    hold_velocity
+        Keep the last velocity instead of coming to rest.
     """
     n = int(round(RING_DOWN * fs))
     if hold_velocity:
@@ -359,9 +391,19 @@ def confirm_delay_margin(
     decays with (1 − ``spread``) of the margin added to its delay and grows with
     (1 + ``spread``) of it. ``None`` when the margin is the search's limit (nothing to
     cross) or zero (unstable already). The loops are simulated in CasADi's virtual
-    machine (short records do not repay a compile)."""
-    from workbench.stability import DELAY_SEARCH_MAX
+    machine (short records do not repay a compile).
 
+    Parameters
+    ----------
+    loop
+        The closed loop whose free response is simulated.
+    gains
+        (k1, k2), N/m and N s/m.
+    margin
+        The delay margin to confirm, s.
+    spread
+        Relative distance either side of the margin that is simulated (–).
+    """
     if not (0 < margin < DELAY_SEARCH_MAX):
         return None
     t = loop.timing
@@ -432,14 +474,30 @@ class GainEvaluator:
         return self._constraints
 
     def abscissa(self, k1: float, k2: float) -> float:
-        """Equivalent abscissa of the sampled loop at rest at (k1, k2), 1/s."""
+        """Equivalent abscissa of the sampled loop at rest at (k1, k2), 1/s.
+
+        Parameters
+        ----------
+        k1
+            Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
+        k2
+            Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+        """
         k = np.array([k1, k2], dtype=float)
         if not np.all(np.isfinite(k)):
             return math.inf
         return self.linear.abscissa(k)
 
     def keeps_margin(self, k1: float, k2: float) -> bool:
-        """Whether (k1, k2) keep the margin rule (stable, ζ_min at both delays, abscissa)."""
+        """Whether (k1, k2) keep the margin rule (stable, ζ_min at both delays, abscissa).
+
+        Parameters
+        ----------
+        k1
+            Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
+        k2
+            Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+        """
         k = np.array([k1, k2], dtype=float)
         if not np.all(np.isfinite(k)):
             return False
@@ -466,18 +524,44 @@ class GainEvaluator:
         return ("ok" if ok else "margin"), alpha, zmin, zext
 
     def margins(self, k1: float, k2: float) -> Margins:
-        """Least damping ratio, delay margin (s) and gain margin (–) at (k1, k2)."""
+        """Least damping ratio, delay margin (s) and gain margin (–) at (k1, k2).
+
+        Parameters
+        ----------
+        k1
+            Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
+        k2
+            Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+        """
         return self.linear.margins(np.array([k1, k2], dtype=float))
 
     def simulate(self, k1: float, k2: float) -> Simulation:
-        """The exact model's simulation of the record at (k1, k2)."""
+        """The exact model's simulation of the record at (k1, k2).
+
+        Parameters
+        ----------
+        k1
+            Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
+        k2
+            Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+        """
         return self._run(k1, k2)[0]
 
     def simulate_motion(
         self, motion: tuple[np.ndarray, np.ndarray, np.ndarray], k1: float, k2: float
     ) -> tuple[Simulation, bool]:
         """Another record of the same length (e.g. a fresh seed) at (k1, k2): its
-        simulation and whether its ring-down grows (see :meth:`_run`)."""
+        simulation and whether its ring-down grows (see :meth:`_run`).
+
+        Parameters
+        ----------
+        motion
+            The record as (q_s in m, q̇_s in m/s, q̈_s in m/s²).
+        k1
+            Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
+        k2
+            Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+        """
         sim, tail = self._run(k1, k2, motion)
         return sim, ring_down(tail, sim.fs)
 

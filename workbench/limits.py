@@ -45,5 +45,11 @@ MAX_OCCUPANT_MASS = 1000.0  # kg
 
 
 def memory_estimate(samples: float) -> float:
-    """Estimated peak memory of a front on a record of ``samples`` samples, bytes."""
+    """Estimated peak memory of a front on a record of ``samples`` samples, bytes.
+
+    Parameters
+    ----------
+    samples
+        Samples of the record (count).
+    """
     return float(samples) * BYTES_PER_SAMPLE

@@ -42,7 +42,13 @@ MATRICES = ("A", "Bs", "Ba", "C1", "D1s", "D1a", "C2", "D2s", "D2a")
 
 
 def parameter_symbols(body: BodyModel) -> list[str]:
-    """Names of the plant parameters in vector order: masses, links, then ``cs, ds``."""
+    """Names of the plant parameters in vector order: masses, links, then ``cs, ds``.
+
+    Parameters
+    ----------
+    body
+        The lumped body model.
+    """
     return [*body.parameters(), "cs", "ds"]
 
 
@@ -221,6 +227,17 @@ def build_plant(body: BodyModel, cs: float, ds: float, anchors: Anchors = "inert
     """Numeric plant of a body on a suspension c_s (N/m), d_s (N s/m).
 
     Evaluates the same CasADi expressions as :func:`symbolic_plant`.
+
+    Parameters
+    ----------
+    body
+        The lumped body model.
+    cs
+        Suspension stiffness c_s, N/m (≥ 0).
+    ds
+        Suspension damping d_s, N s/m (≥ 0).
+    anchors
+        Where the body's links hang: ``inertial`` or ``cab``.
     """
     for name, value in (("cs", cs), ("ds", ds)):
         if not (np.isfinite(value) and value >= 0):

@@ -98,7 +98,15 @@ class LoopTiming:
 
     @classmethod
     def default(cls, fs: float, rate: float | None = None) -> LoopTiming:
-        """The default timing: one controller sample of delay (computation and bus)."""
+        """The default timing: one controller sample of delay (computation and bus).
+
+        Parameters
+        ----------
+        fs
+            Sample rate of the plant simulation, Hz.
+        rate
+            The controller's rate, Hz (default ``fs``).
+        """
         r = fs if rate is None else rate
         return cls(fs, 1.0 / r, rate)
 
@@ -134,11 +142,23 @@ class LoopTiming:
         return max(length, 1 if self.divisor > 1 else 0)
 
     def with_delay(self, delay: float) -> LoopTiming:
-        """The same rates with another delay, s."""
+        """The same rates with another delay, s.
+
+        Parameters
+        ----------
+        delay
+            Dead time between measurement and command, s.
+        """
         return LoopTiming(self.fs, float(delay), self.rate)
 
     def phases(self, n: int) -> np.ndarray:
-        """1.0 at the plant samples where the controller samples (i mod divisor = 0), else 0."""
+        """1.0 at the plant samples where the controller samples (i mod divisor = 0), else 0.
+
+        Parameters
+        ----------
+        n
+            Number of plant samples.
+        """
         i = np.arange(int(n))
         return (i % self.divisor == 0).astype(float)
 

@@ -1,44 +1,20 @@
-"""The closed loop of one axis as one CasADi model, simulated at a fixed step.
+"""The closed loop of one axis as one CasADi step function (:class:`ClosedLoop`).
 
-Plant (eqs 4.3–4.9) + suspension forces (end-stop buffers past the travel limit,
-docs/science.md §4) + the control element and the sensor chain + the digital controller with
-its rate and dead time (:mod:`workbench.timing`, docs/science.md §8) + the ISO 2631-1
-weighting filter of the axis (for the metrics) form one discrete-time step function,
-and a whole record is one ``mapaccum`` call: no Python loop over time.
-
-Integration scheme
-------------------
-The continuous part (body, control element, sensor chain) is integrated with the
-classical fourth-order Runge–Kutta scheme, ``substeps`` steps per sample, with the base
-motion w = [q_s, q̇_s] interpolated linearly within the sample; where a delayed command
-arrives within a sample, the sample is integrated in two parts, each with its own held
-command and its share of the substeps. The number of substeps
-is chosen so that h·|λ|max ≤ 0.5 for the fastest eigenvalue of the body on its
-suspension *with the end-stop buffers engaged* (RK4 is stable up to about 2.8; 0.5 keeps
-the amplitude error per step below 1e-4). The weighting filter is linear and is not
-integrated at all: it runs as its exact discretisation (matrix exponential,
-:func:`workbench.weighting.discretize`) on the sampled seat acceleration, so its
-100 Hz band-limit pole can never make the loop unstable (docs/science.md §3).
-
-Sign convention: F_a is the force on mass 1 (eq. 4.3); the buffers push mass 1 back
-towards the centre.
+See :mod:`workbench.closed_loop` for the integration scheme and the sign convention.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import shutil
-import tempfile
-from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-import pandas as pd
 
-from workbench import metrics
 from workbench.actuators.base import force_on_mass
+from workbench.closed_loop.integration import JIT_OPTIONS, EndStops, have_compiler, rk4_step
+from workbench.closed_loop.sensitivity import sensitivity_simulator
+from workbench.closed_loop.simulation import Simulation
+from workbench.closed_loop.substeps import body_rates, rate_at_input_limits, too_many_substeps
 from workbench.controller import ControlStrategy, PrimaryController, VelocitySensor
 from workbench.errors import InputError
 from workbench.limits import MAX_SUBSTEPS
@@ -47,228 +23,7 @@ from workbench.sensors import SensorChain
 from workbench.timing import LoopTiming
 from workbench.weighting import apply_weighting, discretize
 
-__all__ = ["EndStops", "ClosedLoop", "Simulation", "rk4_step", "have_compiler"]
-
-# Generated sources and objects go to the system's temporary folder, never to the
-# working directory (a killed process must not leave files in a user's checkout).
-_JIT_DIR = os.path.join(tempfile.gettempdir(), "workbench_jit")
-os.makedirs(_JIT_DIR, exist_ok=True)
-JIT_OPTIONS = {
-    "jit": True,
-    "compiler": "shell",
-    "jit_name": "workbench_jit",
-    "jit_temp_suffix": True,
-    "jit_options": {"flags": ["-O2"], "directory": _JIT_DIR + os.sep},
-}
-
-
-def have_compiler() -> bool:
-    """Whether a C compiler for CasADi's JIT (``cc`` or ``gcc``) is on the PATH."""
-    return shutil.which("cc") is not None or shutil.which("gcc") is not None
-
-
-@dataclass(frozen=True)
-class EndStops:
-    """Buffers that the seat hits beyond its travel limit (docs/science.md §4).
-
-    Parameters
-    ----------
-    limit
-        Free travel either side of centre before contact, m (> 0).
-    stiffness
-        Buffer stiffness, N/m (≥ 0), engaging linearly past the limit.
-    damping
-        Buffer damping, N s/m (≥ 0), acting only while in contact.
-    """
-
-    limit: float
-    stiffness: float = 2.0e5
-    damping: float = 500.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.limit) and self.limit > 0):
-            raise InputError(f"end-stop limit {self.limit} m must be positive")
-        if not (self.stiffness >= 0 and self.damping >= 0):
-            raise InputError("end-stop stiffness and damping must be non-negative")
-
-    def force(self, d: ca.SX, v: ca.SX) -> ca.SX:
-        """Force on mass 1 (N) for deflection ``d = q1 − qs`` (m) and its rate ``v`` (m/s)."""
-        over = ca.fmax(d - self.limit, 0) + ca.fmin(d + self.limit, 0)  # penetration, m
-        contact = ca.fabs(d) > self.limit
-        return -self.stiffness * over - ca.if_else(contact, self.damping * v, 0)
-
-
-def rk4_step(
-    f: Callable[[ca.SX, ca.SX], ca.SX], x: ca.SX, w0: ca.SX, w1: ca.SX, h: float, substeps: int
-) -> ca.SX:
-    """Advance ``dx/dt = f(x, w)`` over one sample with RK4 and linear input interpolation.
-
-    Parameters
-    ----------
-    f
-        Right-hand side, ``f(x, w)``.
-    x
-        State at the start of the sample.
-    w0, w1
-        Inputs at the start and the end of the sample.
-    h
-        Sample period, s.
-    substeps
-        RK4 steps per sample.
-    """
-    hs = h / substeps
-    for i in range(substeps):
-        a, b = i / substeps, (i + 0.5) / substeps
-        c = (i + 1) / substeps
-        wa, wb, wc = (1 - a) * w0 + a * w1, (1 - b) * w0 + b * w1, (1 - c) * w0 + c * w1
-        k1 = f(x, wa)
-        k2 = f(x + hs / 2 * k1, wb)
-        k3 = f(x + hs / 2 * k2, wb)
-        k4 = f(x + hs * k3, wc)
-        x = x + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return x
-
-
-@dataclass(frozen=True)
-class Simulation:
-    """A simulated record of one axis and its metrics (SI units).
-
-    Attributes
-    ----------
-    t
-        Time, s.
-    qs, qs_dot, base_acc
-        Base displacement (m), velocity (m/s) and acceleration (m/s²).
-    seat_acc
-        Acceleration of mass 1, q̈_1 (m/s²).
-    deflection
-        Suspension deflection q_1 − q_s (m).
-    q1_dot
-        Velocity of mass 1 (m/s).
-    force
-        Force on mass 1 from the control element and the buffers (N).
-    weighted_seat, weighted_base
-        Frequency-weighted seat and base accelerations (m/s²).
-    fs
-        Sample rate, Hz.
-    transient
-        Initial time excluded from every metric, s.
-    weighting
-        ISO 2631-1 weighting used (``"Wd"``, ``"Wk"``, …).
-    travel_limit
-        The design's travel limit, m (``None`` without end stops).
-    anchors
-        Where the body's links to immovable parts hang (``"inertial"`` or ``"cab"``).
-    system
-        ``"passive"``, ``"semi-active"``, … .
-    """
-
-    t: np.ndarray
-    qs: np.ndarray
-    qs_dot: np.ndarray
-    base_acc: np.ndarray
-    seat_acc: np.ndarray
-    deflection: np.ndarray
-    q1_dot: np.ndarray
-    force: np.ndarray
-    weighted_seat: np.ndarray
-    weighted_base: np.ndarray
-    fs: float
-    transient: float
-    weighting: str
-    travel_limit: float | None = None
-    anchors: str = "inertial"
-    system: str = "passive"
-    extra: dict[str, np.ndarray] = field(default_factory=dict)
-
-    def _steady(self, x: np.ndarray) -> np.ndarray:
-        return x[int(round(self.transient * self.fs)) :]
-
-    @property
-    def tfe(self) -> float:
-        """Frequency-weighted transmissibility factor a_w(seat) / a_w(base) (docs/science.md §3)."""
-        ws, wb = self._steady(self.weighted_seat), self._steady(self.weighted_base)
-        return float(np.sqrt(np.mean(ws**2) / np.mean(wb**2)))
-
-    @property
-    def travel(self) -> metrics.TravelStats:
-        """Suspension travel statistics of q_1 − q_s after the transient, m."""
-        return metrics.travel_stats(self.deflection, fs=self.fs, transient=self.transient)
-
-    @property
-    def end_stop_contacts(self) -> int:
-        """Number of times the seat entered a buffer (after the transient)."""
-        if self.travel_limit is None:
-            return 0
-        inside = np.abs(self._steady(self.deflection)) > self.travel_limit
-        return int(np.count_nonzero(inside[1:] & ~inside[:-1]) + int(inside[0]))
-
-    def summary(self, travel_kind: str = "max") -> dict[str, float | int | str]:
-        """The metrics as a flat dict (lengths in m, accelerations in m/s²)."""
-        tr = self.travel
-        kinds = {"max": tr.max, "peak_to_peak": tr.peak_to_peak, "rms": tr.rms}
-        if travel_kind not in kinds:
-            raise InputError(f"travel kind {travel_kind!r} is not one of {sorted(kinds)}")
-        aw_seat = float(np.sqrt(np.mean(self._steady(self.weighted_seat) ** 2)))
-        aw_base = float(np.sqrt(np.mean(self._steady(self.weighted_base) ** 2)))
-        iso = metrics.iso_picture(
-            self.seat_acc, self.base_acc, self.fs, self.weighting, self.transient
-        )
-        return {
-            "system": self.system,
-            "tfe": self.tfe,
-            "travel": kinds[travel_kind],
-            "travel_kind": travel_kind,
-            "travel_max": tr.max,
-            "travel_peak_to_peak": tr.peak_to_peak,
-            "travel_rms": tr.rms,
-            "aw_seat": aw_seat,
-            "aw_base": aw_base,
-            "vdv_seat": metrics.vdv(self.seat_acc, self.fs, self.weighting, self.transient),
-            "end_stop_contacts": self.end_stop_contacts,
-            "weighting": self.weighting,
-            "anchors": self.anchors,
-            "transient": self.transient,
-            "fs": self.fs,
-        } | {k: v for k, v in iso.items() if k != "aw_seat"}
-
-    def head(self, n: int) -> Simulation:
-        """The first ``n`` samples (every series cut; the metrics then see only those)."""
-        from dataclasses import replace
-
-        cut = {
-            name: getattr(self, name)[:n]
-            for name in (
-                "t",
-                "qs",
-                "qs_dot",
-                "base_acc",
-                "seat_acc",
-                "deflection",
-                "q1_dot",
-                "force",
-                "weighted_seat",
-                "weighted_base",
-            )
-        }
-        return replace(self, extra={k: v[:n] for k, v in self.extra.items()}, **cut)
-
-    def to_frame(self) -> pd.DataFrame:
-        """The time series as a table (SI units in the column names)."""
-        cols = {
-            "t_s": self.t,
-            "qs_m": self.qs,
-            "qs_dot_m_per_s": self.qs_dot,
-            "base_acc_m_per_s2": self.base_acc,
-            "seat_acc_m_per_s2": self.seat_acc,
-            "deflection_m": self.deflection,
-            "q1_dot_m_per_s": self.q1_dot,
-            "force_N": self.force,
-            "weighted_seat_m_per_s2": self.weighted_seat,
-            "weighted_base_m_per_s2": self.weighted_base,
-        }
-        cols |= self.extra
-        return pd.DataFrame(cols)
+__all__ = ["ClosedLoop"]
 
 
 class ClosedLoop:
@@ -405,27 +160,8 @@ class ClosedLoop:
 
     def _too_many_substeps(self, stated: bool) -> str:
         """The refusal of a loop that needs more RK4 substeps than ``MAX_SUBSTEPS``."""
-        head = f"{self.system}: {self.substeps} RK4 substeps a sample at {self.fs:g} Hz"
-        if stated:
-            return f"[{self.system}] substeps: {head} exceed the limit {MAX_SUBSTEPS}"
-        rates = self.rate_sources()
-        source = max(rates, key=rates.get)
-        element_keys = {
-            "semi-active": "current_max, force_scale",
-            "active": "tau, bias_pressure, max_pressure",
-            "ideal": "bandwidth_hz",
-        }.get(self.system, "its element's parameters")
-        keys = {
-            "body": "[body], [suspension] cs and ds",
-            "end stops": "[suspension] end_stop_stiffness, end_stop_damping",
-            "element": f"[{self.system}] {element_keys}",
-            "sensor chain": f"[loop] antialias_hz, [{self.system}] velocity_highpass_hz",
-        }
-        return (
-            f"{head} would be needed, beyond the limit {MAX_SUBSTEPS} (h |λ| <= 0.5 per "
-            f"substep): the fastest part is the {source}, {rates[source]:.3g} 1/s "
-            f"(keys {keys[source]}). Refused before the loop is built"
-        )
+        rates = {} if stated else self.rate_sources()
+        return too_many_substeps(self.system, self.substeps, self.fs, rates, stated)
 
     @property
     def sensor(self) -> VelocitySensor:
@@ -552,13 +288,7 @@ class ClosedLoop:
         """The fastest rate of each part of the continuous dynamics, rad/s (see
         :meth:`fastest_rate`): ``body``, ``end stops``, and with a controller
         ``element`` and ``sensor chain``."""
-        out = {"body": float(np.abs(np.linalg.eigvals(self.plant.A)).max())}
-        A = self.plant.A.copy()
-        if self.end_stops is not None:
-            m1 = 1.0 / self.plant.Ba[1, 0]
-            A[1, 0] -= self.end_stops.stiffness / m1
-            A[1, 1] -= self.end_stops.damping / m1
-            out["end stops"] = float(np.abs(np.linalg.eigvals(A)).max())
+        out = body_rates(self.plant, self.end_stops)
         el = self.element
         if el is not None:
             rate = self._element_rate()
@@ -587,17 +317,8 @@ class ClosedLoop:
         The element's input is held at each of its limits in turn (e.g. 0 and 1 A), so an
         element whose force is steep in the velocity at rest (a tanh law) counts.
         """
-        xc = ca.SX.sym("xc", self.n_continuous)
-        w = ca.DM.zeros(2)
-        lo, hi = self.element.input_bounds()
         x0 = self.initial_state()[: self.n_continuous]
-        rate = 0.0
-        for u in (lo, hi):
-            J = ca.Function("J", [xc], [ca.jacobian(self._rhs(xc, w, ca.DM(u)), xc)])(x0)
-            J = np.array(J)
-            if np.all(np.isfinite(J)):
-                rate = max(rate, float(np.abs(np.linalg.eigvals(J)).max()))
-        return rate
+        return rate_at_input_limits(self._rhs, x0, self.element.input_bounds())
 
     def default_substeps(self) -> int:
         """Smallest number of RK4 steps per sample with h·|λ|max ≤ 0.5."""
@@ -758,7 +479,13 @@ class ClosedLoop:
         return ca.Function("command", [xc, k], [self.strategy.command(fa_des, s, d_meas, x[1])])
 
     def rhs_function(self, parametric: bool = False) -> ca.Function:
-        """The continuous dynamics at rest of the base: ``(xc, u[, p]) -> d xc / dt``."""
+        """The continuous dynamics at rest of the base: ``(xc, u[, p]) -> d xc / dt``.
+
+        Parameters
+        ----------
+        parametric
+            With the plant's parameter vector p as a third input.
+        """
         xc = ca.SX.sym("xc", self.n_continuous)
         u = ca.SX.sym("u", self.n_inputs)
         p = ca.SX.sym("p", self.n_parameters) if parametric else None
@@ -842,7 +569,13 @@ class ClosedLoop:
 
     def parametric_simulator(self, n_samples: int) -> ca.Function:
         """:meth:`simulator` with the plant parameters an input: ``sim(x0, W, k, p)`` (cached,
-        compiled like :meth:`simulator`)."""
+        compiled like :meth:`simulator`).
+
+        Parameters
+        ----------
+        n_samples
+            Samples of the record.
+        """
         key = ("sim", n_samples)
         if key not in self._psims:
             acc = self.parametric_step().mapaccum("closed_loop_p", n_samples, [0], [0])
@@ -864,7 +597,13 @@ class ClosedLoop:
         return self._psims[key]
 
     def with_timing(self, timing: LoopTiming) -> ClosedLoop:
-        """The same loop (same substeps) with another controller rate or delay."""
+        """The same loop (same substeps) with another controller rate or delay.
+
+        Parameters
+        ----------
+        timing
+            The controller's rate and delay of the copy.
+        """
         return self._copy(timing=timing)
 
     def parametric_step(self) -> ca.Function:
@@ -894,6 +633,11 @@ class ClosedLoop:
         it is generated as C and compiled once by CasADi's just-in-time compiler (the
         machine's ``cc``, ``-O2``), several times faster than CasADi's virtual machine,
         with the same numbers.
+
+        Parameters
+        ----------
+        n_samples
+            Samples of the record.
         """
         if self._bound is not None:
             parent, p = self._bound
@@ -956,35 +700,16 @@ class ClosedLoop:
         if wrt and not parametric:
             raise InputError("sensitivities to plant parameters need parametric=True")
         if key not in cache:
-            base = self.parametric_step() if parametric else self._step
-            nst, nw = self.n_state, len(self.input_rows)
-            ncol = (2 if gains else 0) + len(wrt)
-            x = ca.SX.sym("state", nst)
-            S = ca.SX.sym("S", nst, ncol)
-            w0 = ca.SX.sym("w0", nw)
-            w1 = ca.SX.sym("w1", nw)
-            k = ca.SX.sym("k", 2)
-            p = [ca.SX.sym("p", self.n_parameters)] if parametric else []
-            xn, out = base(x, w0, w1, k, *p)
-            sel = ca.vertcat(out[1], out[4])  # deflection, weighted seat acceleration
-            vars_ = ([k] if gains else []) + ([p[0][list(wrt)]] if wrt else [])
-            theta = ca.vertcat(*vars_)
-            Sn = ca.jacobian(xn, x) @ S + ca.jacobian(xn, theta)
-            dsel = ca.jacobian(sel, x) @ S + ca.jacobian(sel, theta)
-            step = ca.Function(
-                "sens_step",
-                [ca.vertcat(x, ca.vec(S)), w0, w1, k, *p],
-                [ca.vertcat(xn, ca.vec(Sn)), ca.vertcat(sel, *[dsel[:, j] for j in range(ncol)])],
+            step = self.parametric_step() if parametric else self._step
+            cache[key] = sensitivity_simulator(
+                step,
+                n_state=self.n_state,
+                n_inputs=len(self.input_rows),
+                n_parameters=self.n_parameters if parametric else 0,
+                n_samples=n_samples,
+                wrt=wrt,
+                gains=gains,
             )
-            acc = step.mapaccum("sens", n_samples, [0], [0])
-            X = ca.MX.sym("state", nst * (1 + ncol))
-            W = ca.MX.sym("W", nw, n_samples + 1)
-            kk = ca.MX.sym("k", 2)
-            pp = [ca.MX.sym("p", self.n_parameters)] if parametric else []
-            reps = [ca.repmat(v, 1, n_samples) for v in (kk, *pp)]
-            _, rows = acc(X, W[:, :n_samples], W[:, 1:], *reps)
-            names = ["state", "W", "k"] + (["p"] if parametric else [])
-            cache[key] = ca.Function("closed_loop_sens", [X, W, kk, *pp], [rows], names, ["out"])
         return cache[key]
 
     # -- simulation ----------------------------------------------------------------------
@@ -1035,19 +760,12 @@ class ClosedLoop:
         weighted_base = apply_weighting(np.asarray(base_acc, dtype=float), self.fs, self.weighting)
         if travel_limit is None and self.end_stops is not None:
             travel_limit = self.end_stops.limit
-        names = self.output_names
-        extra = {f"{names[i]}": out[i] for i in range(6, len(names))}
-        extra["force_desired_N"] = out[5]
-        return Simulation(
-            t=np.arange(n) / self.fs,
+        return Simulation.from_outputs(
+            out,
+            self.output_names,
             qs=qs,
-            qs_dot=np.asarray(qs_dot, dtype=float),
-            base_acc=np.asarray(base_acc, dtype=float),
-            seat_acc=out[0],
-            deflection=out[1],
-            q1_dot=out[2],
-            force=out[3],
-            weighted_seat=out[4],
+            qs_dot=qs_dot,
+            base_acc=base_acc,
             weighted_base=weighted_base,
             fs=self.fs,
             transient=transient,
@@ -1055,7 +773,6 @@ class ClosedLoop:
             travel_limit=travel_limit,
             anchors=self.plant.anchors,
             system=self.system,
-            extra=extra,
         )
 
     def step_response(

@@ -291,7 +291,20 @@ class BodyModel:
         return replace(self, masses=masses, links=links, occupant_mass=float(occupant_mass))
 
     def natural_frequencies(self, cs: float, ds: float) -> np.ndarray:
-        """Undamped natural frequencies of the body on its suspension, Hz (ascending)."""
+        """Undamped natural frequencies of the body on its suspension, Hz (ascending).
+
+        Parameters
+        ----------
+        cs : float
+            Suspension stiffness, N/m.
+        ds : float
+            Suspension damping, N s/m (enters the damping matrix only, not the result).
+
+        Returns
+        -------
+        numpy.ndarray
+            Natural frequencies, Hz.
+        """
         M, _, C = self.matrices(cs, ds)
         w2 = np.linalg.eigvals(np.linalg.solve(M, C)).real
         return np.sort(np.sqrt(np.clip(w2, 0.0, None))) / (2 * np.pi)
@@ -379,7 +392,19 @@ PRESETS = {"seated_x_3dof": seated_x_3dof, "seated_z_4dof": seated_z_4dof}
 
 
 def preset(name: str, occupant_mass: float | None = None) -> BodyModel:
-    """A body preset by name, optionally scaled to an occupant mass (kg)."""
+    """A body preset by name, optionally scaled to an occupant mass.
+
+    Parameters
+    ----------
+    name : str
+        The preset, a key of :data:`PRESETS`.
+    occupant_mass : float or None
+        Total occupant mass, kg; None keeps the preset's reference mass.
+
+    Returns
+    -------
+    BodyModel
+    """
     if name not in PRESETS:
         raise InputError(f"unknown body preset {name!r}; expected one of {sorted(PRESETS)}")
     return PRESETS[name]() if occupant_mass is None else PRESETS[name](occupant_mass)
@@ -430,6 +455,46 @@ def load_body_file(path: str | os.PathLike[str], axis: str | None = None) -> Bod
     """
     path = Path(path)
     src = str(path)
+    data = _read_body_json(path)
+    if data["axis"] not in AXES:
+        raise InputError(f"key 'axis': {data['axis']!r}; expected one of {list(AXES)}", src)
+    if axis is not None and data["axis"] != axis:
+        raise InputError(
+            f"key 'axis': the body is for axis {data['axis']!r}, expected {axis!r}", src
+        )
+    masses = data["masses"]
+    if not isinstance(masses, list) or not masses:
+        raise InputError("key 'masses': expected a non-empty list of masses in kg", src)
+    masses = tuple(_body_number(m, f"masses[{i}]", src) for i, m in enumerate(masses))
+    links = _body_links(data["links"], src)
+    occupant = data.get("occupant_mass")
+    if occupant is not None:
+        occupant = _body_number(occupant, "occupant_mass", src)
+    names = data.get("mass_names", [])
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise InputError("key 'mass_names': expected a list of strings", src)
+    if names and len(names) != len(masses):
+        raise InputError(f"key 'mass_names': {len(names)} names for {len(masses)} masses", src)
+    for key in ("name", "note"):
+        if not isinstance(data.get(key, ""), str):
+            raise InputError(f"key {key!r}: expected a string", src)
+    try:
+        return BodyModel(
+            masses=masses,
+            links=links,
+            axis=data["axis"],
+            name=data.get("name", path.stem),
+            mass_names=tuple(names),
+            occupant_mass=occupant,
+            note=data.get("note", f"body file {path.name}"),
+        )
+    except InputError as err:
+        raise InputError(str(err), src) from None
+
+
+def _read_body_json(path: Path) -> dict:
+    """The JSON object of a body file, its keys known and ``axis``, ``masses``, ``links`` there."""
+    src = str(path)
     if not path.is_file():
         raise InputError("body file not found", src)
     try:
@@ -444,26 +509,22 @@ def load_body_file(path: str | os.PathLike[str], axis: str | None = None) -> Bod
     for key in ("axis", "masses", "links"):
         if key not in data:
             raise InputError(f"key {key!r}: missing", src)
-    if data["axis"] not in AXES:
-        raise InputError(f"key 'axis': {data['axis']!r}; expected one of {list(AXES)}", src)
-    if axis is not None and data["axis"] != axis:
-        raise InputError(
-            f"key 'axis': the body is for axis {data['axis']!r}, expected {axis!r}", src
-        )
+    return data
 
-    def number(value: object, key: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InputError(f"key {key!r}: expected a number, got {value!r}", src)
-        return float(value)
 
-    masses = data["masses"]
-    if not isinstance(masses, list) or not masses:
-        raise InputError("key 'masses': expected a non-empty list of masses in kg", src)
-    masses = tuple(number(m, f"masses[{i}]") for i, m in enumerate(masses))
-    if not isinstance(data["links"], list):
+def _body_number(value: object, key: str, src: str) -> float:
+    """A body file's number (not a bool), else InputError naming the key."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"key {key!r}: expected a number, got {value!r}", src)
+    return float(value)
+
+
+def _body_links(items: object, src: str) -> tuple[Link, ...]:
+    """The ``links`` of a body file: ``{a, b (optional), c, d}`` objects."""
+    if not isinstance(items, list):
         raise InputError("key 'links': expected a list of {a, b, c, d}", src)
     links = []
-    for i, item in enumerate(data["links"]):
+    for i, item in enumerate(items):
         key = f"links[{i}]"
         if not isinstance(item, dict):
             raise InputError(f"key {key!r}: expected an object {{a, b, c, d}}", src)
@@ -477,29 +538,7 @@ def load_body_file(path: str | os.PathLike[str], axis: str | None = None) -> Bod
             or ends[0] is None
         ):
             raise InputError(f"key {key!r}: a and b must be mass indices (1-based)", src)
-        c = number(item.get("c", 0.0), f"{key}.c")
-        d = number(item.get("d", 0.0), f"{key}.d")
+        c = _body_number(item.get("c", 0.0), f"{key}.c", src)
+        d = _body_number(item.get("d", 0.0), f"{key}.d", src)
         links.append(Link(ends[0], ends[1], c, d))
-    occupant = data.get("occupant_mass")
-    if occupant is not None:
-        occupant = number(occupant, "occupant_mass")
-    names = data.get("mass_names", [])
-    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-        raise InputError("key 'mass_names': expected a list of strings", src)
-    if names and len(names) != len(masses):
-        raise InputError(f"key 'mass_names': {len(names)} names for {len(masses)} masses", src)
-    for key in ("name", "note"):
-        if not isinstance(data.get(key, ""), str):
-            raise InputError(f"key {key!r}: expected a string", src)
-    try:
-        return BodyModel(
-            masses=masses,
-            links=tuple(links),
-            axis=data["axis"],
-            name=data.get("name", path.stem),
-            mass_names=tuple(names),
-            occupant_mass=occupant,
-            note=data.get("note", f"body file {path.name}"),
-        )
-    except InputError as err:
-        raise InputError(str(err), src) from None
+    return tuple(links)

@@ -47,6 +47,7 @@ from workbench.identify.signals import (
     read_table,
     resample,
 )
+from workbench.limits import MAX_SAMPLES
 
 __all__ = [
     "MIN_EVALUATED",
@@ -118,6 +119,18 @@ class MeasuredRecord:
 
 def record_spec(raw: dict[str, Any], source: str) -> SignalSpec:
     """The ``[excitation.signals]`` table as a signal spec (``a`` required; no ``resample``).
+
+    Parameters
+    ----------
+    raw : dict
+        The ``[excitation.signals]`` table as read from the design file.
+    source : str
+        The design file, for messages.
+
+    Returns
+    -------
+    SignalSpec
+        The parsed spec, with ``a`` and optionally ``t`` mapped.
 
     Raises
     ------
@@ -212,8 +225,6 @@ def read_record(
         a record too short for the transient, a record longer than the sample limit
         once resampled.
     """
-    from workbench.limits import MAX_SAMPLES
-
     spec = src.spec if src.spec is not None else _short_spec(src, fs)
     rec = read_signals(src.path, spec, input_unit="A")
     acc, rate = np.asarray(rec.a, dtype=float), float(rec.info["rate_hz"])
@@ -224,16 +235,49 @@ def read_record(
         "reader": {k: v for k, v in rec.info.items() if k != "samples"},
         "file_rate_hz": rate,
     }
+    acc = _keep_duration(acc, rate, duration, bool(spec.trim), info, where)
+    acc = _to_design_rate(acc, rate, fs, info, where)
+    mean = float(np.mean(acc)) if acc.size else math.nan
+    acc = acc - mean
+    info["mean_removed_m_per_s2"] = mean
+    info["duration_s"] = acc.size / fs
+    info["samples"] = int(acc.size)
+    if acc.size / fs < transient + MIN_EVALUATED:
+        raise InputError(
+            f"[excitation] transient: the record lasts {acc.size / fs:.3g} s"
+            + (" after its trim and duration" if (spec.trim or duration) else "")
+            + f", not more than transient {transient:g} s + {MIN_EVALUATED:g} s to evaluate",
+            where,
+        )
+    return MeasuredRecord(acc, fs, info)
+
+
+def _keep_duration(
+    acc: np.ndarray,
+    rate: float,
+    duration: float | None,
+    trimmed: bool,
+    info: dict[str, Any],
+    where: str,
+) -> np.ndarray:
+    """The first ``duration`` s of the record at its file rate (all with None); notes it."""
     if duration is not None:
         n_keep = int(round(duration * rate))
         if n_keep > acc.size:
             raise InputError(
                 f"[excitation] duration: {duration:g} s is longer than the record's "
-                f"{acc.size / rate:.6g} s" + (" after its trim" if spec.trim else ""),
+                f"{acc.size / rate:.6g} s" + (" after its trim" if trimmed else ""),
                 where,
             )
         acc = acc[:n_keep]
         info["duration_kept_s"] = duration
+    return acc
+
+
+def _to_design_rate(
+    acc: np.ndarray, rate: float, fs: float, info: dict[str, Any], where: str
+) -> np.ndarray:
+    """The record resampled from its file rate to the design's ``fs`` (Hz); notes how."""
     if abs(rate - fs) > 1e-9 * fs:
         n_out = acc.size * fs / rate
         if n_out > MAX_SAMPLES:
@@ -258,24 +302,29 @@ def read_record(
         }
     else:
         info["resampled"] = None
-    mean = float(np.mean(acc)) if acc.size else math.nan
-    acc = acc - mean
-    info["mean_removed_m_per_s2"] = mean
-    info["duration_s"] = acc.size / fs
-    info["samples"] = int(acc.size)
-    if acc.size / fs < transient + MIN_EVALUATED:
-        raise InputError(
-            f"[excitation] transient: the record lasts {acc.size / fs:.3g} s"
-            + (" after its trim and duration" if (spec.trim or duration) else "")
-            + f", not more than transient {transient:g} s + {MIN_EVALUATED:g} s to evaluate",
-            where,
-        )
-    return MeasuredRecord(acc, fs, info)
+    return acc
 
 
 def welch_spectrum(acc: np.ndarray, fs: float, name: str = "record") -> exc.Spectrum:
-    """The record's one-sided acceleration PSD (Welch, Hann, ``WELCH_SEGMENT`` s, 50 %
-    overlap, mean removed per segment) as a spectrum table, (m/s²)²/Hz."""
+    """The record's one-sided acceleration PSD as a spectrum table, (m/s²)²/Hz.
+
+    Welch's estimate with Hann segments of ``WELCH_SEGMENT`` s (or the whole record if
+    shorter), 50 % overlap, mean removed per segment.
+
+    Parameters
+    ----------
+    acc : numpy.ndarray
+        The acceleration record, m/s².
+    fs : float
+        Its sample rate, Hz.
+    name : str
+        Label of the spectrum.
+
+    Returns
+    -------
+    workbench.excitation.Spectrum
+        ``kind="table"``.
+    """
     nper = int(min(acc.size, round(WELCH_SEGMENT * fs)))
     f, p = scipy.signal.welch(
         acc, fs, window="hann", nperseg=nper, noverlap=nper // 2, detrend="constant"

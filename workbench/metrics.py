@@ -311,6 +311,24 @@ def mtvv(
 
     The weighting ``name`` is applied first (None: unweighted), the transient dropped,
     then the maximum of :func:`running_rms` with integration time ``tau``.
+
+    Parameters
+    ----------
+    signal : numpy.ndarray
+        Acceleration, m/s², 1-D.
+    fs : float
+        Sample rate, Hz.
+    name : str or None
+        Frequency weighting to apply first (e.g. ``"Wd"``), or None for none.
+    transient : float
+        Initial time excluded, s.
+    tau : float
+        Integration time of the running rms, s (the standard's 1 s).
+
+    Returns
+    -------
+    float
+        MTVV, m/s².
     """
     a, fs_val = _weighted(signal, fs, name, transient, "mtvv")
     return float(running_rms(a, fs_val, tau).max())
@@ -319,7 +337,24 @@ def mtvv(
 def crest_factor(
     signal: np.ndarray, fs: float, name: str | None = None, transient: float = 0.0
 ) -> float:
-    """Crest factor: the largest |a| over the rms of the (weighted) acceleration (–)."""
+    """Crest factor: the largest |a| over the rms of the (weighted) acceleration (–).
+
+    Parameters
+    ----------
+    signal : numpy.ndarray
+        Acceleration, m/s², 1-D.
+    fs : float
+        Sample rate, Hz.
+    name : str or None
+        Frequency weighting to apply first (e.g. ``"Wd"``), or None for none.
+    transient : float
+        Initial time excluded, s.
+
+    Returns
+    -------
+    float
+        Crest factor (–); NaN for a record of zero rms.
+    """
     a, _ = _weighted(signal, fs, name, transient, "crest factor")
     rms = _rms(a)
     return float(np.abs(a).max() / rms) if rms > 0 else math.nan
@@ -636,17 +671,7 @@ def transmissibility(
     fs_val = _as_rate(fs, "transmissibility")
     n0 = _transient_samples(x.size, fs_val, transient, "transmissibility")
     x, y = x[n0:], y[n0:]
-    if nperseg is None:
-        seg = default_nperseg(x.size, fs_val)
-    else:
-        if isinstance(nperseg, bool) or not isinstance(nperseg, int | np.integer):
-            raise InputError(f"transmissibility: nperseg={nperseg!r} must be an integer")
-        seg = int(nperseg)
-        if not _MIN_NPERSEG <= seg <= x.size:
-            raise InputError(
-                f"transmissibility: nperseg={seg} must lie between {_MIN_NPERSEG} and the "
-                f"evaluated record length {x.size} samples"
-            )
+    seg = _segment_length(nperseg, x.size, fs_val)
     if x.size < _MIN_NPERSEG:
         raise InputError(
             f"transmissibility: the evaluated record has {x.size} samples; "
@@ -663,16 +688,7 @@ def transmissibility(
     f, pxy = scipy.signal.csd(x, y, **opts)
     _, pxx = scipy.signal.welch(x, **opts)
     _, pyy = scipy.signal.welch(y, **opts)
-    # No estimate at 0 Hz (the mean of each segment is removed, what is left there is
-    # leakage) nor where the base has no power.
-    tiny = np.finfo(float).eps * max(float(np.max(pxx)), np.finfo(float).tiny)
-    has_x = (pxx > tiny) & (f > 0)
-    h = np.full(f.shape, np.nan, dtype=complex)
-    np.divide(pxy, pxx, out=h, where=has_x)
-    denom = pxx * pyy
-    has_xy = has_x & (denom > 0)
-    coh = np.full(f.shape, np.nan)
-    np.divide(np.abs(pxy) ** 2, denom, out=coh, where=has_xy)
+    h, coh = _h1_and_coherence(f, pxy, pxx, pyy)
     return Transmissibility(
         f=f,
         h1=np.abs(h),
@@ -684,10 +700,56 @@ def transmissibility(
     )
 
 
+def _segment_length(nperseg: int | None, n: int, fs: float) -> int:
+    """The Welch segment of :func:`transmissibility`: checked, or :func:`default_nperseg`."""
+    if nperseg is None:
+        return default_nperseg(n, fs)
+    if isinstance(nperseg, bool) or not isinstance(nperseg, int | np.integer):
+        raise InputError(f"transmissibility: nperseg={nperseg!r} must be an integer")
+    seg = int(nperseg)
+    if not _MIN_NPERSEG <= seg <= n:
+        raise InputError(
+            f"transmissibility: nperseg={seg} must lie between {_MIN_NPERSEG} and the "
+            f"evaluated record length {n} samples"
+        )
+    return seg
+
+
+def _h1_and_coherence(
+    f: np.ndarray, pxy: np.ndarray, pxx: np.ndarray, pyy: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """H1 = S_xy/S_xx (complex) and the coherence, NaN where they are not estimated."""
+    # No estimate at 0 Hz (the mean of each segment is removed, what is left there is
+    # leakage) nor where the base has no power.
+    tiny = np.finfo(float).eps * max(float(np.max(pxx)), np.finfo(float).tiny)
+    has_x = (pxx > tiny) & (f > 0)
+    h = np.full(f.shape, np.nan, dtype=complex)
+    np.divide(pxy, pxx, out=h, where=has_x)
+    denom = pxx * pyy
+    has_xy = has_x & (denom > 0)
+    coh = np.full(f.shape, np.nan)
+    np.divide(np.abs(pxy) ** 2, denom, out=coh, where=has_xy)
+    return h, coh
+
+
 def record_statistics(tfes: list[float], travels: list[float]) -> dict[str, float]:
-    """TFE mean and 95th percentile and the maximum travel's mean and 95th percentile
-    over several records (linear interpolation between order statistics, numpy's
-    default): ``tfe_mean``, ``tfe_p95``, ``travel_mean``, ``travel_p95`` (m)."""
+    """TFE mean and 95th percentile and the maximum travel's mean and 95th percentile.
+
+    Over several records, with linear interpolation between order statistics (numpy's
+    default).
+
+    Parameters
+    ----------
+    tfes : list of float
+        TFE of each record.
+    travels : list of float
+        Maximum suspension travel of each record, m.
+
+    Returns
+    -------
+    dict
+        ``tfe_mean``, ``tfe_p95``, ``travel_mean``, ``travel_p95`` (m).
+    """
     return {
         "tfe_mean": float(np.mean(tfes)),
         "tfe_p95": float(np.percentile(tfes, 95)),

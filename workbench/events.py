@@ -76,7 +76,13 @@ class Event:
     ramp: float = 0.0
 
     def acceleration(self, t: np.ndarray) -> np.ndarray:
-        """a_e(t), m/s²."""
+        """a_e(t), m/s².
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Time, s.
+        """
         tau = np.asarray(t, dtype=float) - self.time
         a, d = self.amplitude, self.duration
         inside = (tau >= 0) & (tau <= d)
@@ -88,7 +94,13 @@ class Event:
         return np.where(inside, a * np.minimum(up, down), 0.0)
 
     def velocity(self, t: np.ndarray) -> np.ndarray:
-        """v_e(t) = ∫ a_e, m/s (exact)."""
+        """v_e(t) = ∫ a_e, m/s (exact).
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Time, s.
+        """
         tau = np.asarray(t, dtype=float) - self.time
         a, d = self.amplitude, self.duration
         if self.shape == "half_sine":
@@ -97,7 +109,13 @@ class Event:
         return _trapezoid_integral(tau, a, d, self.ramp, 1)
 
     def displacement(self, t: np.ndarray) -> np.ndarray:
-        """x_e(t) = ∫∫ a_e, m (exact)."""
+        """x_e(t) = ∫∫ a_e, m (exact).
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Time, s.
+        """
         tau = np.asarray(t, dtype=float) - self.time
         a, d = self.amplitude, self.duration
         if self.shape == "half_sine":
@@ -215,7 +233,20 @@ def parse_events(raw: Any, where: str, source: str, record_length: float | None)
 def event_motion(
     events: tuple[Event, ...], t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The events' summed acceleration (m/s²), velocity (m/s) and displacement (m) at t."""
+    """The events' summed acceleration (m/s²), velocity (m/s) and displacement (m) at t.
+
+    Parameters
+    ----------
+    events : tuple of Event
+        The events to sum.
+    t : numpy.ndarray
+        Time, s.
+
+    Returns
+    -------
+    acceleration, velocity, displacement : numpy.ndarray
+        m/s², m/s, m at ``t``.
+    """
     acc = np.zeros_like(t, dtype=float)
     vel = np.zeros_like(acc)
     disp = np.zeros_like(acc)

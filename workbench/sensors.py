@@ -101,7 +101,13 @@ class SensorSpec:
         return butterworth(self.antialias_order, self.antialias_hz)
 
     def describe(self, unit: str) -> dict[str, object]:
-        """Plain data: noise (in ``unit``) and the filter."""
+        """Plain data: noise (in ``unit``) and the filter.
+
+        Parameters
+        ----------
+        unit : str
+            Unit of the measured quantity and of its noise rms (e.g. ``"m"``).
+        """
         return {
             "noise_rms": self.noise_rms,
             "noise_unit": unit,
@@ -182,7 +188,13 @@ class SensorChain:
         return tuple(out)
 
     def noise(self, n: int) -> np.ndarray:
-        """The noise sequences, one row per :attr:`noise_channels`, ``n`` samples (seeded)."""
+        """The noise sequences, one row per :attr:`noise_channels`, ``n`` samples (seeded).
+
+        Parameters
+        ----------
+        n : int
+            Number of samples.
+        """
         rows = []
         for j, name in enumerate(self.noise_channels):
             spec = self.deflection if name == "deflection" else self.accelerometer
@@ -219,7 +231,19 @@ class SensorChain:
         return d_meas, v_meas
 
     def dynamics(self, xi: ca.SX, d: ca.SX, q1_ddot: ca.SX, noise: ca.SX) -> ca.SX:
-        """d xi / dt from the true deflection (m), seat acceleration (m/s²) and the noise."""
+        """d xi / dt from the true deflection (m), seat acceleration (m/s²) and the noise.
+
+        Parameters
+        ----------
+        xi : casadi.SX
+            The chain's states.
+        d : casadi.SX
+            True deflection q1 − qs, m.
+        q1_ddot : casadi.SX
+            True seat acceleration, m/s².
+        noise : casadi.SX
+            This sample's noise values (:attr:`noise_channels`).
+        """
         parts = []
         nd = self.deflection.n_filter
         fm = self.deflection.filter_matrices()
@@ -252,6 +276,11 @@ class SensorChain:
         """Frequency response of the measured velocity to the true q̇1 (noise-free), –.
 
         v / q̇1 = H_aa(iω) · iω / (iω + ω_c) with the accelerometer, 1 for the ideal sensor.
+
+        Parameters
+        ----------
+        f_hz : numpy.ndarray
+            Frequencies, Hz.
         """
         s = 2j * math.pi * np.asarray(f_hz, dtype=float)
         if not self._accel:

@@ -37,6 +37,11 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
+from workbench.body import seated_x_3dof
+from workbench.plant import build_plant
+from workbench.studies import load_design
+from workbench.weighting import weighting_response
+
 HERE = Path(__file__).resolve().parent
 F = np.geomspace(0.05, 50.0, 400)  # Hz, the table's grid
 TFE_TARGET = {"AT1x": 1.104, "AT2x": 1.132, "RV1x": 1.107}  # paper Table 1, passive
@@ -65,10 +70,6 @@ BRACKETS = {"AT1x": (0.2, 1.5), "AT2x": (0.1, 1.5), "RV1x": (0.0, 1.0)}
 
 def stationary_tfe(shape: np.ndarray, f: np.ndarray) -> float:
     """Passive TFE of the shipped seat for an input PSD shape, in the frequency domain."""
-    from workbench.body import seated_x_3dof
-    from workbench.plant import build_plant
-    from workbench.weighting import weighting_response
-
     plant = build_plant(seated_x_3dof(), 15e3, 1e3)
     s = 2j * np.pi * f
     wc = 2 * np.pi * 0.2
@@ -97,8 +98,6 @@ def solve_shape(name: str) -> tuple[float, np.ndarray]:
 
 def solve_level(name: str) -> float:
     """The rms (m/s²) at which the shipped design's passive max travel is the target."""
-    from workbench.studies import load_design
-
     design = load_design(HERE.parents[1] / "designs" / f"seat_x_{name}.toml")
     rms0 = design.excitation.rms
     travel = design.simulate("passive").summary("max")["travel_max"]

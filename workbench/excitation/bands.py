@@ -299,18 +299,7 @@ def psd_comparison(
     InputError
         A record too short, or bands beyond fs/2.
     """
-    x = np.asarray(acc, dtype=float)
-    fs = _number(fs, "fs", None)
-    if x.ndim != 1 or x.size < 16 or not np.isfinite(x).all():
-        raise InputError(f"acc: shape {x.shape}; expected a finite 1-D record of >= 16 samples")
-    nperseg = x.size if nperseg is None else _integer(nperseg, "nperseg", None, 8)
-    nperseg = min(nperseg, x.size)
-    try:
-        f, pxx = scipy.signal.welch(
-            x, fs=fs, window=window, nperseg=nperseg, noverlap=nperseg // 2, detrend="constant"
-        )
-    except ValueError as exc:
-        raise InputError(f"window = {window!r}: not a usable Welch window ({exc})") from None
+    f, pxx, fs, nperseg = _welch(acc, fs, nperseg, window)
     centres, lower, upper = _compared_bands(fs, nperseg, f_min, f_max)
     width = upper - lower
     generated = band_power(f, pxx, centres) / width
@@ -335,6 +324,25 @@ def psd_comparison(
         nperseg=nperseg,
         window=str(window),
     )
+
+
+def _welch(
+    acc: np.ndarray, fs: float, nperseg: int | None, window: str
+) -> tuple[np.ndarray, np.ndarray, float, int]:
+    """Welch PSD of a record (f in Hz, (m/s²)²/Hz), its checked rate (Hz) and segment."""
+    x = np.asarray(acc, dtype=float)
+    fs = _number(fs, "fs", None)
+    if x.ndim != 1 or x.size < 16 or not np.isfinite(x).all():
+        raise InputError(f"acc: shape {x.shape}; expected a finite 1-D record of >= 16 samples")
+    nperseg = x.size if nperseg is None else _integer(nperseg, "nperseg", None, 8)
+    nperseg = min(nperseg, x.size)
+    try:
+        f, pxx = scipy.signal.welch(
+            x, fs=fs, window=window, nperseg=nperseg, noverlap=nperseg // 2, detrend="constant"
+        )
+    except ValueError as exc:
+        raise InputError(f"window = {window!r}: not a usable Welch window ({exc})") from None
+    return f, pxx, fs, nperseg
 
 
 def _compared_bands(

@@ -101,15 +101,7 @@ def synthesize(
     power = _bin_power(spectrum, fk, df, n)
     if f_band is not None:
         _keep_band(power, fk, f_band)
-    represented = float(power.sum())
-    if not represented > 0:
-        raise InputError(
-            f"the spectrum has no power in the represented bins ({df:g} Hz … {fs / 2:g} Hz"
-            + (f", f_band {f_band}" if f_band is not None else "")
-            + "); expected some"
-        )
-    if f_band is None:
-        _warn_unrepresented(spectrum, represented, df, fs, rms)
+    _check_represented(spectrum, power, df, fs, rms, f_band)
     rng = np.random.default_rng(seed)
     phase = rng.uniform(0.0, 2.0 * np.pi, size=fk.size)
     amplitude = np.sqrt(2.0 * power)
@@ -143,10 +135,25 @@ def _keep_band(power: np.ndarray, fk: np.ndarray, f_band: tuple[float, float]) -
     power[(fk < f_lo) | (fk > f_hi)] = 0.0
 
 
-def _warn_unrepresented(
-    spectrum: Spectrum, represented: float, df: float, fs: float, rms: float | None
+def _check_represented(
+    spectrum: Spectrum,
+    power: np.ndarray,
+    df: float,
+    fs: float,
+    rms: float | None,
+    f_band: tuple[float, float] | None,
 ) -> None:
-    """UserWarning (at synthesize's caller) when > 1 % of the power is not in the bins."""
+    """InputError without power in the bins; without ``f_band``, a UserWarning (at
+    synthesize's caller) when more than 1 % of the spectrum's power is not in them."""
+    represented = float(power.sum())
+    if not represented > 0:
+        raise InputError(
+            f"the spectrum has no power in the represented bins ({df:g} Hz … {fs / 2:g} Hz"
+            + (f", f_band {f_band}" if f_band is not None else "")
+            + "); expected some"
+        )
+    if f_band is not None:
+        return
     total = spectrum.mean_square()
     if math.isfinite(total) and represented < 0.99 * total:
         warnings.warn(

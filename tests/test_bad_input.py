@@ -91,7 +91,7 @@ def test_a_record_longer_than_the_sample_limit_is_refused_before_it_is_read(tmp_
     text = text.replace("transient = 10.0", "transient = 1.0")
     path = tmp_path / "rec.toml"
     path.write_text(text)
-    monkeypatch.setattr(studies, "MAX_SAMPLES", 1000)
+    monkeypatch.setattr(studies.schema, "MAX_SAMPLES", 1000)
     with pytest.raises(InputError, match=r"\[excitation\] record: the record rec.csv is 2e\+03"):
         studies.load_design(path)
 

@@ -10,15 +10,13 @@ import pytest
 
 from workbench.errors import InputError
 from workbench.lq import DEFAULT_R, lq_curve, lq_for_travel, lq_point
-from workbench.shaping import design_shaping_filter
-from workbench.stationary import augmented_plant
 from workbench.studies import load_design
 
 
 @pytest.fixture(scope="module")
 def at1x(repo):
     design = load_design(repo / "designs" / "seat_x_AT1x.toml")
-    sf = design_shaping_filter(design)
+    sf = design.shaping_filter()
     return design, sf, lq_curve(design, shaping=sf)
 
 
@@ -123,7 +121,7 @@ def test_lq_beats_passive_at_the_passive_travel(at1x):
     at most the passive E[a_w²]. Measured: TFE 0.576 against the passive 1.104 at 1.38 mm.
     """
     design, sf, curve = at1x
-    passive = augmented_plant(design, sf, None).passive().stationary()
+    passive = design.augmented_plant(sf, None).passive().stationary()
     lq = lq_for_travel(curve.plant, passive.travel_rms)
     assert lq.result.aw_seat**2 + lq.r * lq.result.command_rms**2 <= passive.aw_seat**2
     assert lq.result.tfe < passive.tfe
@@ -169,7 +167,7 @@ def test_bad_input_is_refused(at1x):
     with pytest.raises(InputError, match="r ="):
         lq_point(curve.plant, 10.0, r=0.0)
     with pytest.raises(InputError, match="force command"):
-        lq_point(augmented_plant(design, sf, None), 10.0)
+        lq_point(design.augmented_plant(sf, None), 10.0)
     with pytest.raises(InputError, match="outside the LQ range"):
         lq_for_travel(curve.plant, 10.0)  # 10 m rms
     # a record's LQ curve is designed on the shaping filter fitted to its Welch PSD

@@ -10,7 +10,6 @@ from workbench.excitation import Spectrum
 from workbench.shaping import (
     DEFAULT_ORDER,
     covariance_discretization,
-    design_shaping_filter,
     fit_shaping_filter,
     stationary_covariance,
     white_noise_response,
@@ -26,7 +25,7 @@ def filters(repo):
     out = {}
     for name in NAMES:
         design = load_design(repo / "designs" / f"seat_x_{name}.toml")
-        out[name] = (design, design_shaping_filter(design))
+        out[name] = (design, design.shaping_filter())
     return out
 
 

@@ -11,9 +11,7 @@ import scipy.signal
 
 from workbench import metrics
 from workbench.errors import InputError
-from workbench.shaping import design_shaping_filter
 from workbench.stationary import (
-    augmented_plant,
     stationary_ky,
     stationary_passive,
     stationary_state_feedback,
@@ -29,7 +27,12 @@ TRANSIENT = 10.0
 @pytest.fixture(scope="module")
 def at1x(repo):
     design = load_design(repo / "designs" / "seat_x_AT1x.toml")
-    return design, design_shaping_filter(design)
+    return design, design.shaping_filter()
+
+
+def _seat(design):
+    """The values the stationary evaluation takes from a design: plant, weighting, fs."""
+    return design.plant(), design.weighting, design.excitation.fs
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +58,7 @@ def _ky_loop(plant, k1, k2, f_c):
 def test_passive_equals_the_frequency_domain_integral(at1x):
     """TFE and rms travel from ∫ |H|² S_fit df, without any state space of the loop."""
     design, sf = at1x
-    res = stationary_passive(design, sf)
+    res = stationary_passive(*_seat(design), sf)
     p = design.plant()
     f = np.geomspace(1e-3, 300.0, 60_000)
     s = 2j * np.pi * f
@@ -84,7 +87,7 @@ def test_passive_matches_the_synthesised_record(at1x):
     (the stand-in was made so that its TFE is the paper's 1.104).
     """
     design, sf = at1x
-    res = stationary_passive(design, sf)
+    res = stationary_passive(*_seat(design), sf)
     sim = design.simulate("passive")
     assert res.tfe == pytest.approx(sim.tfe, rel=0.03)
     assert res.tfe == pytest.approx(1.104, rel=0.03)
@@ -99,7 +102,7 @@ def test_passive_agrees_with_an_1800_s_run(at1x, record):
     correlated rms values, scatters less.
     """
     design, sf = at1x
-    res = stationary_passive(design, sf)
+    res = stationary_passive(*_seat(design), sf)
     sim = design.closed_loop("passive").simulate(
         record.displacement, record.velocity, record.acceleration, transient=TRANSIENT
     )
@@ -112,7 +115,7 @@ def test_passive_agrees_with_an_1800_s_run(at1x, record):
 def test_ky_agrees_with_an_1800_s_run(at1x, record, k1, k2):
     """An independently built K y loop (python-control, scipy lsim with FOH) on the record."""
     design, sf = at1x
-    res = stationary_ky(design, sf, k1, k2, bandwidth_hz=10.0)
+    res = stationary_ky(*_seat(design), sf, k1, k2, bandwidth_hz=10.0)
     assert res.stable and res.max_real_eig < -1.0
     assert res.gains == (k1, k2)
     sys = _ky_loop(design.plant(), k1, k2, 10.0)
@@ -131,25 +134,25 @@ def test_ky_agrees_with_an_1800_s_run(at1x, record, k1, k2):
 def test_ky_signs_against_a_stiffer_passive_seat(at1x):
     """k1 < 0 adds stiffness: K y (−5 kN/m, 0) with a fast lag is the seat with c_s + 5 kN/m."""
     design, sf = at1x
-    ky = stationary_ky(design, sf, -5000.0, 0.0, bandwidth_hz=1e4)
+    ky = stationary_ky(*_seat(design), sf, -5000.0, 0.0, bandwidth_hz=1e4)
     stiff = replace(design, suspension=replace(design.suspension, cs=design.suspension.cs + 5000.0))
-    ref = stationary_passive(stiff, sf)
+    ref = stationary_passive(*_seat(stiff), sf)
     assert ky.tfe == pytest.approx(ref.tfe, rel=1e-3)
     assert ky.travel_rms == pytest.approx(ref.travel_rms, rel=1e-3)
     # the force is k1 times the travel
     assert ky.force_rms == pytest.approx(5000.0 * ky.travel_rms, rel=1e-3)
     # and k2 < 0 on q̇1 is skyhook damping: it lowers TFE against k2 = 0
-    sky = stationary_ky(design, sf, 0.0, -1500.0)
-    assert sky.tfe < stationary_passive(design, sf).tfe
+    sky = stationary_ky(*_seat(design), sf, 0.0, -1500.0)
+    assert sky.tfe < stationary_passive(*_seat(design), sf).tfe
 
 
 def test_state_feedback_of_the_ky_gain_is_ky(at1x):
     design, sf = at1x
-    aug = augmented_plant(design, sf)
+    aug = design.augmented_plant(sf)
     k = aug.ky_gain(5000.0, -800.0)
     assert k.size == aug.n_states == len(aug.state_labels)
-    a = stationary_state_feedback(design, sf, k)
-    b = stationary_ky(design, sf, 5000.0, -800.0)
+    a = stationary_state_feedback(*_seat(design), sf, k)
+    b = stationary_ky(*_seat(design), sf, 5000.0, -800.0)
     assert a.tfe == pytest.approx(b.tfe, rel=1e-12)
     assert a.travel_rms == pytest.approx(b.travel_rms, rel=1e-12)
 
@@ -157,18 +160,18 @@ def test_state_feedback_of_the_ky_gain_is_ky(at1x):
 def test_unstable_loop_gives_nan_not_an_exception(at1x):
     """k1 above c_s makes the net stiffness negative: the seat diverges."""
     design, sf = at1x
-    res = stationary_ky(design, sf, design.suspension.cs + 5000.0, 0.0)
+    res = stationary_ky(*_seat(design), sf, design.suspension.cs + 5000.0, 0.0)
     assert not res.stable
     assert res.max_real_eig > 0
     assert math.isnan(res.tfe) and math.isnan(res.travel_rms)
     assert res.to_json()["tfe"] is None
-    run = augmented_plant(design, sf).ky(design.suspension.cs + 5000.0, 0.0).time_domain(1, 10.0)
+    run = design.augmented_plant(sf).ky(design.suspension.cs + 5000.0, 0.0).time_domain(1, 10.0)
     assert math.isnan(run.tfe)
 
 
 def test_results_as_plain_data(at1x):
     design, sf = at1x
-    res = stationary_ky(design, sf, 5000.0, -800.0)
+    res = stationary_ky(*_seat(design), sf, 5000.0, -800.0)
     frame = res.to_frame()
     assert frame.loc[0, "k1_n_per_m"] == 5000.0
     assert frame.loc[0, "travel_rms_m"] == pytest.approx(res.travel_rms)
@@ -180,10 +183,10 @@ def test_results_as_plain_data(at1x):
 def test_bad_input_is_refused(at1x):
     design, sf = at1x
     with pytest.raises(InputError, match="K_full"):
-        stationary_state_feedback(design, sf, np.zeros(3))
+        stationary_state_feedback(*_seat(design), sf, np.zeros(3))
     with pytest.raises(InputError, match="bandwidth_hz"):
-        stationary_ky(design, sf, 0.0, 0.0, bandwidth_hz=0.0)
+        stationary_ky(*_seat(design), sf, 0.0, 0.0, bandwidth_hz=0.0)
     with pytest.raises(InputError, match="k1"):
-        stationary_ky(design, sf, math.inf, 0.0)
+        stationary_ky(*_seat(design), sf, math.inf, 0.0)
     with pytest.raises(InputError, match="shaping"):
-        stationary_passive(design, "AT1x")
+        stationary_passive(*_seat(design), "AT1x")

@@ -52,14 +52,13 @@ import scipy.optimize
 
 from workbench.errors import InputError, SolverError
 from workbench.jsonsafe import json_safe
-from workbench.shaping import DEFAULT_ORDER, ShapingFilter, design_shaping_filter
+from workbench.shaping import DEFAULT_ORDER, ShapingFilter
 from workbench.stationary import (
     DEFAULT_BANDWIDTH_HZ,
     OUTPUTS,
     AugmentedPlant,
     LinearLoop,
     StationaryResult,
-    augmented_plant,
 )
 
 if TYPE_CHECKING:  # no runtime import: studies sits above this module
@@ -507,7 +506,7 @@ def lq_curve(
         Control weight, kg⁻² (default :data:`DEFAULT_R`).
     shaping
         The shaping filter; default: fitted to the design's excitation
-        (:func:`workbench.shaping.design_shaping_filter`).
+        (:meth:`workbench.studies.Design.shaping_filter`).
     order
         Poles of the shaping filter when it is fitted here.
 
@@ -526,8 +525,8 @@ def lq_curve(
     if w.ndim != 1 or w.size == 0 or not np.all(np.isfinite(w)) or np.any(w <= 0):
         raise InputError(f"weights = {weights!r}: expected positive, finite values in s^-4")
     r = _check_weight(r, "r")
-    sf = design_shaping_filter(design, order) if shaping is None else shaping
-    plant = augmented_plant(design, sf, bandwidth_hz)
+    sf = design.shaping_filter(order) if shaping is None else shaping
+    plant = design.augmented_plant(sf, bandwidth_hz)
     points = tuple(lq_point(plant, float(rho), r) for rho in w)
     return LqCurve(
         design=design.name,

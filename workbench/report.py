@@ -161,9 +161,8 @@ def input_comparison(design: Design) -> exc.PsdComparison:
     if e.spectrum is not None:
         return exc.psd_comparison(acc, e.fs, e.spectrum)
     from workbench.record_input import WELCH_SEGMENT
-    from workbench.shaping import design_shaping_filter
 
-    sf = design_shaping_filter(design)
+    sf = design.shaping_filter()
     f = np.linspace(0.0, e.fs / 2, 4001)[1:]
     fitted = exc.Spectrum.from_table(f, sf.psd(f), name="shaping filter fitted to the record")
     nper = int(min(acc.size, round(WELCH_SEGMENT * e.fs)))

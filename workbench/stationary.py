@@ -43,18 +43,16 @@ import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import control
 import numpy as np
 import pandas as pd
 
 from workbench.errors import InputError
+from workbench.plant import Plant
 from workbench.shaping import ShapingFilter, stationary_covariance, white_noise_response
 from workbench.weighting import weighting_state_space
-
-if TYPE_CHECKING:  # no runtime import: studies sits above this module
-    from workbench.studies import Design
 
 __all__ = [
     "DEFAULT_BANDWIDTH_HZ",
@@ -398,7 +396,17 @@ class AugmentedPlant:
         return int(self.system.nstates)
 
     def output(self, name: str) -> np.ndarray:
-        """Output row c (1-D) of ``name`` in :data:`OUTPUTS`."""
+        """Output row c (1-D) of an output.
+
+        Parameters
+        ----------
+        name : str
+            One of :data:`OUTPUTS`.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         if name not in OUTPUTS:
             raise InputError(f"output {name!r}: expected one of {OUTPUTS}")
         return np.asarray(self.system.C, dtype=float)[OUTPUTS.index(name)]
@@ -507,25 +515,8 @@ def _named(
     )
 
 
-def augmented_plant(
-    design: Design, shaping: ShapingFilter, bandwidth_hz: float | None = DEFAULT_BANDWIDTH_HZ
-) -> AugmentedPlant:
-    """Interconnect shaping filter, plant, actuator lag and weighting filters.
-
-    Parameters
-    ----------
-    design
-        A loaded design (its plant, weighting, anchors and sample rate are used).
-    shaping
-        The shaping filter of the excitation (:func:`workbench.shaping.fit_shaping_filter`).
-    bandwidth_hz
-        f_c of the ideal actuator's force lag, Hz (> 0); ``None`` for the passive seat
-        (no actuator, no command input).
-
-    Returns
-    -------
-    AugmentedPlant
-    """
+def _check_inputs(shaping: Any, bandwidth_hz: Any) -> None:
+    """Refuse a shaping filter that is not one, and a bandwidth that is not > 0 Hz."""
     if not isinstance(shaping, ShapingFilter):
         raise InputError(f"shaping = {shaping!r}: expected a ShapingFilter")
     if bandwidth_hz is not None:
@@ -533,15 +524,18 @@ def augmented_plant(
             raise InputError(f"bandwidth_hz = {bandwidth_hz!r}: expected a number in Hz")
         if not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
             raise InputError(f"bandwidth_hz = {bandwidth_hz!r}: expected a finite number > 0 Hz")
-    plant = design.plant()
+
+
+def _plant_block(plant: Plant, with_force: bool) -> control.StateSpace:
+    """The plant's z = [q̈_1, q_1 − q_s] and y_2 = q̇_1, from q_s, q̇_s (and F_a)."""
     ps = plant.to_statespace()
-    if bandwidth_hz is None:  # passive: no force input
+    if not with_force:  # passive: no force input
         ps = control.ss(ps.A, ps.B[:, :2], ps.C, ps.D[:, :2])
         p_inputs = ["qs", "qs_dot"]
     else:
         p_inputs = ["qs", "qs_dot", "Fa"]
     keep = [0, 1, 3]  # z = [q̈_1, q_1 − q_s] (eq. 4.6) and y_2 = q̇_1 (eq. 4.10)
-    plant_ss = control.ss(
+    return control.ss(
         ps.A,
         ps.B,
         ps.C[keep],
@@ -551,35 +545,62 @@ def augmented_plant(
         states=list(ps.state_labels),
         name="plant",
     )
-    w = weighting_state_space(design.weighting)
-    systems = [shaping.statespace, plant_ss]
-    connections = [["plant.qs", "shaping.x"], ["plant.qs_dot", "shaping.v"]]
-    inplist = ["shaping.noise"]
-    inputs = ["noise"]
-    if bandwidth_hz is not None:
-        wc = 2.0 * math.pi * float(bandwidth_hz)
-        # IdealActuator: dF/dt = 2π f_c (u − F); element force F, F_a = −F on mass 1
-        systems.append(
-            control.ss(
-                [[-wc]],
-                [[wc]],
-                [[1.0], [-1.0]],
-                [[0.0], [0.0]],
-                inputs=["u"],
-                outputs=["F", "Fa"],
-                states=["F"],
-                name="actuator",
-            )
-        )
-        connections.append(["plant.Fa", "actuator.Fa"])
-        inplist.append("actuator.u")
-        inputs.append("u")
-    systems += [
-        _named(w, "wd_seat", ["acc"], ["aw"]),
-        _named(w, "wd_base", ["acc"], ["aw"]),
-    ]
-    connections += [["wd_seat.acc", "plant.q1_ddot"], ["wd_base.acc", "shaping.a"]]
-    force = "actuator.F" if bandwidth_hz is not None else None
+
+
+def _actuator_block(bandwidth_hz: float) -> control.StateSpace:
+    """IdealActuator: dF/dt = 2π f_c (u − F); element force F, F_a = −F on mass 1."""
+    wc = 2.0 * math.pi * float(bandwidth_hz)
+    return control.ss(
+        [[-wc]],
+        [[wc]],
+        [[1.0], [-1.0]],
+        [[0.0], [0.0]],
+        inputs=["u"],
+        outputs=["F", "Fa"],
+        states=["F"],
+        name="actuator",
+    )
+
+
+def _zero_force(sys: control.StateSpace, inputs: list[str]) -> control.StateSpace:
+    """The passive interconnection with its identically zero ``force`` output added."""
+    return control.ss(
+        sys.A,
+        sys.B,
+        np.vstack([sys.C, np.zeros((1, sys.nstates))]),
+        np.vstack([sys.D, np.zeros((1, sys.ninputs))]),
+        inputs=inputs,
+        outputs=list(OUTPUTS),
+        states=list(sys.state_labels),
+        name="augmented",
+    )
+
+
+def _state_blocks(sys: control.StateSpace, sizes: dict[str, int]) -> dict[str, range]:
+    """Index ranges of the state blocks, checked against interconnect's state names."""
+    blocks: dict[str, range] = {}
+    k = 0
+    for name in _BLOCKS:
+        blocks[name] = range(k, k + sizes[name])
+        k += sizes[name]
+    labels = list(sys.state_labels)
+    for name, idx in blocks.items():  # interconnect keeps the order of the systems
+        if name != "actuator" or sizes[name]:
+            if not all(labels[i].startswith(name + "_") for i in idx):
+                raise RuntimeError(f"augmented plant: unexpected state order {labels}")
+    return blocks
+
+
+def _interconnect(
+    systems: list[control.StateSpace],
+    connections: list[list[str]],
+    inplist: list[str],
+    inputs: list[str],
+    with_force: bool,
+) -> control.StateSpace:
+    """The blocks interconnected, with the outputs :data:`OUTPUTS` (``force`` zero
+    without an actuator)."""
+    force = "actuator.F" if with_force else None
     outlist: list[Any] = [
         "wd_seat.aw",
         "wd_base.aw",
@@ -597,16 +618,56 @@ def augmented_plant(
         name="augmented",
     )
     if force is None:  # the passive plant's "force" output is identically zero
-        sys = control.ss(
-            sys.A,
-            sys.B,
-            np.vstack([sys.C, np.zeros((1, sys.nstates))]),
-            np.vstack([sys.D, np.zeros((1, sys.ninputs))]),
-            inputs=inputs,
-            outputs=list(OUTPUTS),
-            states=list(sys.state_labels),
-            name="augmented",
-        )
+        sys = _zero_force(sys, inputs)
+    return sys
+
+
+def augmented_plant(
+    plant: Plant,
+    weighting: str,
+    fs: float,
+    shaping: ShapingFilter,
+    bandwidth_hz: float | None = DEFAULT_BANDWIDTH_HZ,
+) -> AugmentedPlant:
+    """Interconnect shaping filter, plant, actuator lag and weighting filters.
+
+    Parameters
+    ----------
+    plant : workbench.plant.Plant
+        The LFT plant of eqs 4.3–4.13 (:meth:`workbench.studies.Design.plant`); its
+        anchors are the augmented plant's.
+    weighting : str
+        The axis weighting (ISO 2631-1 Annex A), e.g. ``"Wd"``.
+    fs : float
+        The design's sample rate, Hz (the default of time-domain runs).
+    shaping : ShapingFilter
+        The shaping filter of the excitation (:func:`workbench.shaping.fit_shaping_filter`).
+    bandwidth_hz : float or None
+        f_c of the ideal actuator's force lag, Hz (> 0); ``None`` for the passive seat
+        (no actuator, no command input).
+
+    Returns
+    -------
+    AugmentedPlant
+    """
+    _check_inputs(shaping, bandwidth_hz)
+    plant_ss = _plant_block(plant, bandwidth_hz is not None)
+    w = weighting_state_space(weighting)
+    systems = [shaping.statespace, plant_ss]
+    connections = [["plant.qs", "shaping.x"], ["plant.qs_dot", "shaping.v"]]
+    inplist = ["shaping.noise"]
+    inputs = ["noise"]
+    if bandwidth_hz is not None:
+        systems.append(_actuator_block(bandwidth_hz))
+        connections.append(["plant.Fa", "actuator.Fa"])
+        inplist.append("actuator.u")
+        inputs.append("u")
+    systems += [
+        _named(w, "wd_seat", ["acc"], ["aw"]),
+        _named(w, "wd_base", ["acc"], ["aw"]),
+    ]
+    connections += [["wd_seat.acc", "plant.q1_ddot"], ["wd_base.acc", "shaping.a"]]
+    sys = _interconnect(systems, connections, inplist, inputs, bandwidth_hz is not None)
     sizes = {
         "shaping": shaping.n_states,
         "plant": plant.nx,
@@ -614,25 +675,16 @@ def augmented_plant(
         "wd_seat": w.nstates,
         "wd_base": w.nstates,
     }
-    blocks: dict[str, range] = {}
-    k = 0
-    for name in _BLOCKS:
-        blocks[name] = range(k, k + sizes[name])
-        k += sizes[name]
-    labels = list(sys.state_labels)
-    for name, idx in blocks.items():  # interconnect keeps the order of the systems
-        if name != "actuator" or sizes[name]:
-            if not all(labels[i].startswith(name + "_") for i in idx):
-                raise RuntimeError(f"augmented plant: unexpected state order {labels}")
+    blocks = _state_blocks(sys, sizes)
     if np.any(np.asarray(sys.D) != 0):  # strictly proper filters: no feedthrough at all
         raise RuntimeError("augmented plant: an output feeds through from an input")
     return AugmentedPlant(
         system=sys,
         blocks=MappingProxyType(blocks),
-        weighting=design.weighting,
+        weighting=weighting,
         anchors=plant.anchors,
         bandwidth_hz=None if bandwidth_hz is None else float(bandwidth_hz),
-        fs=float(design.excitation.fs),
+        fs=float(fs),
         shaping=shaping,
     )
 
@@ -640,14 +692,20 @@ def augmented_plant(
 # ---------------------------------------------------------------------------------------
 # the evaluations
 # ---------------------------------------------------------------------------------------
-def stationary_passive(design: Design, shaping: ShapingFilter) -> StationaryResult:
-    """Stationary TFE and rms travel of the design's passive seat.
+def stationary_passive(
+    plant: Plant, weighting: str, fs: float, shaping: ShapingFilter
+) -> StationaryResult:
+    """Stationary TFE and rms travel of the passive seat.
 
     Parameters
     ----------
-    design
-        A loaded design.
-    shaping
+    plant : workbench.plant.Plant
+        The seat's plant (:meth:`workbench.studies.Design.plant`).
+    weighting : str
+        The axis weighting, e.g. ``"Wd"``.
+    fs : float
+        The design's sample rate, Hz.
+    shaping : ShapingFilter
         The shaping filter of its excitation.
 
     Returns
@@ -655,11 +713,13 @@ def stationary_passive(design: Design, shaping: ShapingFilter) -> StationaryResu
     StationaryResult
         ``system="passive"``.
     """
-    return augmented_plant(design, shaping, None).passive().stationary()
+    return augmented_plant(plant, weighting, fs, shaping, None).passive().stationary()
 
 
 def stationary_ky(
-    design: Design,
+    plant: Plant,
+    weighting: str,
+    fs: float,
     shaping: ShapingFilter,
     k1: float,
     k2: float,
@@ -672,9 +732,13 @@ def stationary_ky(
 
     Parameters
     ----------
-    design
-        A loaded design.
-    shaping
+    plant : workbench.plant.Plant
+        The seat's plant (:meth:`workbench.studies.Design.plant`).
+    weighting : str
+        The axis weighting, e.g. ``"Wd"``.
+    fs : float
+        The design's sample rate, Hz.
+    shaping : ShapingFilter
         The shaping filter of its excitation.
     k1
         N/m (k1 < 0 adds stiffness, k1 > 0 removes it).
@@ -688,11 +752,14 @@ def stationary_ky(
     StationaryResult
         ``system="ky"``; NaN metrics and ``stable=False`` for an unstable loop.
     """
-    return augmented_plant(design, shaping, bandwidth_hz).ky(k1, k2).stationary()
+    aug = augmented_plant(plant, weighting, fs, shaping, bandwidth_hz)
+    return aug.ky(k1, k2).stationary()
 
 
 def stationary_state_feedback(
-    design: Design,
+    plant: Plant,
+    weighting: str,
+    fs: float,
     shaping: ShapingFilter,
     K_full: np.ndarray,  # noqa: N803 - the gain's symbol
     bandwidth_hz: float = DEFAULT_BANDWIDTH_HZ,
@@ -701,9 +768,13 @@ def stationary_state_feedback(
 
     Parameters
     ----------
-    design
-        A loaded design.
-    shaping
+    plant : workbench.plant.Plant
+        The seat's plant (:meth:`workbench.studies.Design.plant`).
+    weighting : str
+        The axis weighting, e.g. ``"Wd"``.
+    fs : float
+        The design's sample rate, Hz.
+    shaping : ShapingFilter
         The shaping filter of its excitation.
     K_full
         Gain on every state of :func:`augmented_plant` (its ``state_labels`` order),
@@ -716,4 +787,5 @@ def stationary_state_feedback(
     StationaryResult
         ``system="state_feedback"``; NaN metrics when unstable.
     """
-    return augmented_plant(design, shaping, bandwidth_hz).state_feedback(K_full).stationary()
+    aug = augmented_plant(plant, weighting, fs, shaping, bandwidth_hz)
+    return aug.state_feedback(K_full).stationary()

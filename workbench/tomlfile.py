@@ -1,5 +1,12 @@
-"""The user's TOML files: reading them with refusals that name the file, and writing
-resolved documents back as TOML that :mod:`tomllib` reads to the same dict."""
+"""The user's TOML files: reading them with refusals that name the file, reading their
+sections with typed getters that refuse what they do not know, and writing resolved
+documents back as TOML that :mod:`tomllib` reads to the same dict.
+
+:class:`Section` is the one section reader of the workbench's file kinds: one table of a
+file, read key by key (:meth:`Section.get`, :meth:`Section.number` with its unit and
+lower bound), then :meth:`Section.finish` refuses every key that was not read, naming the
+file, the table and the keys it knows.
+"""
 
 from __future__ import annotations
 
@@ -15,7 +22,10 @@ from typing import Any
 
 from workbench.errors import InputError
 
-__all__ = ["read_toml", "toml_dumps"]
+__all__ = ["NUMBER", "Section", "kind_name", "read_toml", "toml_dumps"]
+
+#: The types a TOML number reads as (an integer is accepted where a number is expected).
+NUMBER = (int, float)
 
 
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:
@@ -56,6 +66,195 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
         raise InputError(f"not valid TOML: {err}", str(path)) from None
     except UnicodeDecodeError:
         raise InputError("not a text file", str(path)) from None
+
+
+class Section:
+    """Typed access to one table of a TOML file, refusing what it does not know.
+
+    Every refusal is an :class:`InputError` ``[<where>] <key>: <message>`` naming the
+    file.
+
+    Parameters
+    ----------
+    data : Any
+        The table (anything else is refused: ``[<where>] must be a table``).
+    where : str
+        The table's name in the messages, e.g. ``"excitation"`` or ``"loop.deflection"``.
+    source : pathlib.Path
+        The file, for the messages.
+    """
+
+    def __init__(self, data: Any, where: str, source: Path) -> None:
+        if not isinstance(data, dict):
+            raise InputError(f"[{where}] must be a table", str(source))
+        self.data = dict(data)
+        self.where = where
+        self.source = source
+        self.used: set[str] = set()
+
+    def error(self, key: str, message: str) -> InputError:
+        """The refusal of ``key`` of this table (to raise).
+
+        Parameters
+        ----------
+        key : str
+            The key refused.
+        message : str
+            What is wrong and what was expected.
+
+        Returns
+        -------
+        InputError
+            ``[<where>] <key>: <message>``, naming the file.
+        """
+        return InputError(f"[{self.where}] {key}: {message}", str(self.source))
+
+    def has(self, key: str) -> bool:
+        """Whether the table gives ``key``.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+
+        Returns
+        -------
+        bool
+        """
+        return key in self.data
+
+    def get(self, key: str, kind: type | tuple[type, ...], default: Any = ..., what: str = ""):
+        """The value of ``key``, of type ``kind`` (a ``bool`` is never an ``int``).
+
+        Parameters
+        ----------
+        key : str
+            The key (marked as read).
+        kind : type or tuple of type
+            The accepted types; :data:`NUMBER` returns a ``float``.
+        default : Any
+            The value when the key is absent; ``...`` (the default): the key is required.
+        what : str
+            What was expected, for the messages (default: from ``kind``).
+
+        Returns
+        -------
+        Any
+            The value, or ``default``.
+
+        Raises
+        ------
+        InputError
+            ``missing; expected …`` or ``expected …, got <type> <value>``.
+        """
+        self.used.add(key)
+        if key not in self.data:
+            if default is ...:
+                raise self.error(key, f"missing; expected {what or kind_name(kind)}")
+            return default
+        value = self.data[key]
+        ok = isinstance(value, kind) and not (isinstance(value, bool) and bool not in _tuple(kind))
+        if not ok:
+            raise self.error(
+                key, f"expected {what or kind_name(kind)}, got {type(value).__name__} {value!r}"
+            )
+        return float(value) if kind == NUMBER else value
+
+    def number(
+        self,
+        key: str,
+        default: Any = ...,
+        unit: str = "",
+        minimum: float | None = None,
+        exclusive: bool = False,
+    ) -> float:
+        """A finite number in ``unit``, at least (or above) ``minimum``.
+
+        Parameters
+        ----------
+        key : str
+            The key (marked as read).
+        default : Any
+            The value when the key is absent (returned as is, e.g. ``None``); ``...``:
+            required.
+        unit : str
+            The unit, for the messages (e.g. ``"N/m"``; ``""`` for a pure number).
+        minimum : float or None
+            The lower bound, in ``unit``, or ``None``.
+        exclusive : bool
+            Whether the bound itself is refused (``> minimum`` rather than ``>=``).
+
+        Returns
+        -------
+        float
+            The value, in ``unit``, or ``default``.
+
+        Raises
+        ------
+        InputError
+            Not a number, not finite, or below the bound.
+        """
+        value = self.get(key, NUMBER, default, what=f"a number{f' in {unit}' if unit else ''}")
+        if value is None:
+            return value
+        if not math.isfinite(value):
+            raise self.error(key, f"{value} is not finite")
+        if minimum is not None and (value <= minimum if exclusive else value < minimum):
+            rel = ">" if exclusive else ">="
+            raise self.error(key, f"{value} {unit} is impossible; expected {rel} {minimum} {unit}")
+        return value
+
+    def table(self, key: str, default: Any = ...) -> Section:
+        """The sub-table ``key`` as a section ``[<where>.<key>]``.
+
+        Parameters
+        ----------
+        key : str
+            The key (marked as read).
+        default : Any
+            The table when the key is absent (e.g. ``{}``); ``...``: required.
+
+        Returns
+        -------
+        Section
+        """
+        return Section(self.get(key, dict, default), f"{self.where}.{key}", self.source)
+
+    def finish(self) -> None:
+        """Refuse every key of the table that was not read.
+
+        Raises
+        ------
+        InputError
+            ``unknown key; expected one of [<the keys read>]`` for the first unknown key.
+        """
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise self.error(
+                unknown[0], f"unknown key; expected one of {sorted(self.used)}".replace("'", "")
+            )
+
+
+def _tuple(kind: type | tuple[type, ...]) -> tuple[type, ...]:
+    return kind if isinstance(kind, tuple) else (kind,)
+
+
+def kind_name(kind: type | tuple[type, ...]) -> str:
+    """What a type (or types) reads as in a message: ``an integer``, ``a number``, ….
+
+    Parameters
+    ----------
+    kind : type or tuple of type
+        The accepted types.
+
+    Returns
+    -------
+    str
+        E.g. ``"a string or a table"``.
+    """
+    names = {int: "an integer", float: "a number", str: "a string", bool: "true or false"}
+    names |= {list: "a list", dict: "a table"}
+    return " or ".join(dict.fromkeys(names.get(k, k.__name__) for k in _tuple(kind)))
 
 
 _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")

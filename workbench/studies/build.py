@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from workbench import defaults as D
 from workbench import excitation as exc
 from workbench.closed_loop import ClosedLoop, Simulation
 from workbench.controller import ControlStrategy
@@ -369,7 +370,7 @@ class Design:
         for settings in [s.settings for s in self.systems.values()] + [self.passive_settings]:
             if settings is not None:
                 return settings.spread_seeds
-        return ParetoSettings.__dataclass_fields__["spread_seeds"].default
+        return D.SPREAD_SEEDS
 
     def spread_motions(self, count: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Base motions of ``count`` fresh seeds (seed + 1, …), for the spread of a front.

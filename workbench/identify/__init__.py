@@ -21,6 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from workbench.identify import apparent_mass, force_map, model_choice
 from workbench.identify import records as _records
 from workbench.identify.records import IdentificationResult, load_installed_fit
 from workbench.tomlfile import read_toml
@@ -60,16 +61,12 @@ def identify_study(
     spec = read_toml(path, "study")
     out_dir = Path(out) if out is not None else Path.cwd() / "results" / path.stem
     say = progress or log.info
-    from workbench.identify import model_choice
-
     if model_choice.is_model_choice(spec):  # several candidates on the same records
         choice = model_choice.run_choice_study(path, data_root=data_root, progress=say)
         choice.write(out_dir)
         say(f"results written to {out_dir}")
         return choice
     if "apparent_mass" in spec:  # a body model from a frequency-response curve
-        from workbench.identify import apparent_mass
-
         body_fit = apparent_mass.run_study(path, data_root=data_root, progress=say)
         body_fit.write(out_dir)
         say(f"results written to {out_dir}")
@@ -79,8 +76,6 @@ def identify_study(
         result.write(out_dir)
         say(f"results written to {out_dir}")
         return result
-    from workbench.identify import force_map  # the other study shape; imported lazily
-
     return force_map.run_study(path, data_root=data_root, out=out_dir, progress=say)
 
 
@@ -107,12 +102,8 @@ def install_fit(result: Any, data_dir: str | os.PathLike[str], force: bool = Fal
         The file written, ``<data_dir>/<study stem>.json`` (a model choice: its
         ``install_as``).
     """
-    from workbench.identify import model_choice
-
     if isinstance(result, model_choice.ModelChoiceResult):  # its chosen candidate
         return model_choice.install_choice(result, data_dir, force=force)
     if isinstance(result, IdentificationResult):
         return _records.install_fit(result, data_dir, force=force)
-    from workbench.identify import force_map
-
     return force_map.install_fit(result, data_dir, force=force)

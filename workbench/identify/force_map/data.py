@@ -130,4 +130,3 @@ def load_force_map(path: str | Path) -> ForceMap:
         pressures=np.array(pressures),
         lengths=lengths_arr,
     )
-

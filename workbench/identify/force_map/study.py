@@ -176,9 +176,7 @@ def _pair_settings(spec: dict[str, Any], where: str) -> PairSettings:
     return pair
 
 
-def _map_file(
-    spec: dict[str, Any], path: Path, data_root: str | Path | None, where: str
-) -> Path:
+def _map_file(spec: dict[str, Any], path: Path, data_root: str | Path | None, where: str) -> Path:
     """The map file: in ``data_root`` (or its sub-folder named like the study's), else
     in the study's ``data_root`` relative to the study file."""
     file = spec["file"]

@@ -185,6 +185,20 @@ def test_results_written_and_body_installed(tmp_path, shipped_fit):
     assert body.occupant_mass == 90.0
     provenance = json.loads(path.read_text())["provenance"]
     assert provenance["study"] == "body_x_apparent_mass.toml" and provenance["converged"]
+    # the provenance keys every fitted file carries, then the body fit's own
+    assert list(provenance)[:6] == [
+        "study",
+        "data_files",
+        "date",
+        "fitted_by",
+        "status",
+        "converged",
+    ]
+    assert provenance["data_files"] == ["seated_x_3dof_generated.csv"]
+    assert provenance["fitted_by"] == "workbench.identify.apparent_mass"
+    assert provenance["status"] == shipped_fit.status and "data_file" not in provenance
+    shipped = json.loads(BODY_FILE.read_text())["provenance"]
+    assert set(shipped) == set(provenance) and shipped["data_files"] == provenance["data_files"]
 
 
 def test_shipped_body_file_is_the_fit_of_the_shipped_study(shipped_fit):

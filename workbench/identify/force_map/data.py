@@ -50,8 +50,7 @@ class ForceMap:
 
 
 def load_force_map(path: str | Path) -> ForceMap:
-    """Read a force-map CSV (layout in :mod:`workbench.identify.force_map`); zeros are
-    missing points.
+    """Read a force-map CSV (:mod:`workbench.identify.force_map`); zeros are missing points.
 
     Parameters
     ----------

@@ -260,13 +260,7 @@ def read_signals(
     # 2. units to SI (eq. value_SI = factor * value)
     si, info["units"] = _to_si(raw, spec, input_unit, src)
     # 3. time and 4. rates of every signal
-    rates: dict[str, float] = {}
-    t0 = 0.0
-    time_note = "no time column: rebuilt from sample_rate"
-    if "t" in si:
-        t0 = float(si["t"][0])
-        rates["t"], time_note = _time_column_rate(si["t"], spec, src)
-    _signal_rates(si, spec, rates, src)
+    rates, t0, time_note = _rates(si, spec, src)
     signals = {q: v for q, v in si.items() if q != "t"}
     ref = _reconciled_durations(signals, rates, src)
     info["rates_hz"] = {q: rates[q] for q in rates}
@@ -274,10 +268,7 @@ def read_signals(
     signals, target, info["resample"] = _common_rate(signals, rates, ref, spec, src)
     n = min(v.size for v in signals.values())
     signals = {q: v[:n] for q, v in signals.items()}
-    if "t" in si and spec.resample is None and _uniform(si["t"]):
-        t = si["t"][:n]
-    else:
-        t = t0 + np.arange(n) / target
+    t = _time_grid(si, spec, t0, target, n)
     info["rate_hz"] = target
     # input range, in SI (linear interpolation keeps u within its measured values)
     u = signals.get("u")
@@ -321,6 +312,29 @@ def _to_si(
         si[qty] = factor * np.asarray(vals, dtype=float)
         units_used[qty] = unit
     return si, units_used
+
+
+def _rates(
+    si: dict[str, np.ndarray], spec: SignalSpec, src: str
+) -> tuple[dict[str, float], float, str]:
+    """Every signal's rate (Hz), the first time (s) and how the time was found."""
+    rates: dict[str, float] = {}
+    t0 = 0.0
+    time_note = "no time column: rebuilt from sample_rate"
+    if "t" in si:
+        t0 = float(si["t"][0])
+        rates["t"], time_note = _time_column_rate(si["t"], spec, src)
+    _signal_rates(si, spec, rates, src)
+    return rates, t0, time_note
+
+
+def _time_grid(
+    si: dict[str, np.ndarray], spec: SignalSpec, t0: float, rate: float, n: int
+) -> np.ndarray:
+    """The time (s) of the n samples: the time column if intact and kept, else rebuilt."""
+    if "t" in si and spec.resample is None and _uniform(si["t"]):
+        return si["t"][:n]
+    return t0 + np.arange(n) / rate
 
 
 def _time_column_rate(t: np.ndarray, spec: SignalSpec, src: str) -> tuple[float, str]:

@@ -119,6 +119,10 @@ def test_tutorial_runs(shared_data, tmp_path):
     last = front["points"][-1]
     assert "**0.908** at **3.72 mm**" in text
     assert f"{last['tfe']:.3f}" == "0.908" and f"{last['travel'] * 1e3:.2f}" == "3.72"
+    assert "k1 = 122 517 N/m and k2 = −7 766 N s/m" in text
+    assert (round(last["k1"]), round(last["k2"])) == (122517, -7766)
+    assert "the passive seat has TFE 1.105" in text
+    assert f"{front['passive']['tfe']:.3f}" == "1.105"
 
 
 def _find(doc: dict, key: str) -> float:

@@ -263,7 +263,7 @@ def test_the_passive_front_json_has_the_interface_keys(tmp_path):
 def test_the_best_passive_seat_at_the_calibrated_seats_travel_is_no_worse(short_design):
     """The calibrated seat (c_s 15 kN/m, d_s 1 kN s/m) lies within the bounds, so the best
     passive seat at its travel has at most its TFE (Table 1's baseline row)."""
-    from workbench.compare import SystemRow, _best_passive
+    from workbench.compare import SystemRow, best_passive_rows
 
     d = replace(
         short_design,
@@ -272,7 +272,7 @@ def test_the_best_passive_seat_at_the_calibrated_seats_travel_is_no_worse(short_
     sim = d.simulate("passive")
     s = sim.summary("max")
     row = SystemRow("semi-active", s["tfe"], s["travel"], s["travel_rms"], 0.0, 0.0, 1)
-    best = _best_passive(d, {"semi-active": row})["semi-active"]
+    best = best_passive_rows(d, {"semi-active": row})["semi-active"]
     assert best.travel <= s["travel"]
     assert best.tfe <= s["tfe"] * (1 + 1e-9)
     assert set(best.parameters) == {"cs", "ds"} and best.label.startswith("best passive")

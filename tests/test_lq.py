@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from workbench.compare import design_lq_curve
 from workbench.errors import InputError
 from workbench.lq import DEFAULT_R, lq_curve, lq_for_travel, lq_point
 from workbench.shaping import design_shaping_filter
@@ -19,14 +20,14 @@ from workbench.studies import load_design
 def at1x(repo):
     design = load_design(repo / "designs" / "seat_x_AT1x.toml")
     sf = design_shaping_filter(design)
-    return design, sf, lq_curve(design, shaping=sf)
+    return design, sf, lq_curve(augmented_plant(design, sf), design.name)
 
 
 @pytest.fixture(scope="module")
 def dense(at1x):
     """A denser, wider sweep (4 per decade) covering the travel of the stiffest K y designs."""
     design, sf, _ = at1x
-    return lq_curve(design, weights=np.logspace(-1.0, 8.0, 37), shaping=sf)
+    return lq_curve(augmented_plant(design, sf), design.name, weights=np.logspace(-1.0, 8.0, 37))
 
 
 def test_riccati_cost_is_the_lyapunov_cost(at1x):
@@ -132,7 +133,8 @@ def test_lq_beats_passive_at_the_passive_travel(at1x):
 def test_time_domain_agrees_with_stationary(at1x):
     """1800 s seeded white-noise runs through the shaping filter (3 % ≈ 3 σ of an rms)."""
     design, sf, curve = at1x
-    two = lq_curve(design, weights=curve.weights[[4, 8]], shaping=sf).with_time_domain(3, 1800.0)
+    two = lq_curve(curve.plant, design.name, weights=curve.weights[[4, 8]])
+    two = two.with_time_domain(3, 1800.0)
     run = two.runs
     assert run.rows == (0, 1) and run.duration == 1800.0 and run.fs == design.excitation.fs
     for i in range(2):
@@ -165,7 +167,7 @@ def test_curve_as_plain_data(at1x):
 def test_bad_input_is_refused(at1x):
     design, sf, curve = at1x
     with pytest.raises(InputError, match="weights"):
-        lq_curve(design, weights=[10.0, -1.0], shaping=sf)
+        lq_curve(augmented_plant(design, sf), design.name, weights=[10.0, -1.0])
     with pytest.raises(InputError, match="r ="):
         lq_point(curve.plant, 10.0, r=0.0)
     with pytest.raises(InputError, match="force command"):
@@ -178,5 +180,5 @@ def test_bad_input_is_refused(at1x):
         design, excitation=replace(design.excitation, spectrum=None, record=Path("x.csv"))
     )
     with pytest.raises(InputError, match="x.csv: cannot read record"):
-        lq_curve(record)
+        design_lq_curve(record)
     assert math.isfinite(curve.points[0].result.tfe)

@@ -14,6 +14,8 @@ import scipy.linalg
 
 from workbench.lq import lq_curve
 from workbench.lq_sampled import delayed_plant, discrete_lq_gain, kalman_gain, simulate
+from workbench.shaping import design_shaping_filter
+from workbench.stationary import augmented_plant
 from workbench.studies import load_design
 
 REPO = Path(__file__).resolve().parents[1]
@@ -22,7 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def plant():
     d = load_design(REPO / "designs" / "seat_x_AT1x.toml")
-    return lq_curve(d, weights=[100.0]).plant
+    return lq_curve(augmented_plant(d, design_shaping_filter(d)), d.name, weights=[100.0]).plant
 
 
 def test_the_delay_augmented_gain_is_dlqr_on_the_same_matrices(plant):
@@ -86,14 +88,15 @@ def test_without_sensor_noise_there_is_no_lqg_and_the_report_says_only_what_exis
     from dataclasses import replace
     from types import SimpleNamespace
 
-    from workbench.lq_sampled import LABELS, sampled_lq_curves
+    from workbench.compare import sampled_lq_baselines
+    from workbench.lq_sampled import LABELS
     from workbench.report import lq_sampled_section
     from workbench.sensors import SensorSpec
 
     d = load_design(REPO / "designs" / "seat_x_AT1x.toml")
     quiet = replace(d.loop, deflection=SensorSpec(), accelerometer=SensorSpec())
     d = replace(d, loop=quiet)
-    curves = sampled_lq_curves(d, weights=[100.0], duration=10.0)
+    curves = sampled_lq_baselines(d, weights=[100.0], duration=10.0)
     assert set(curves) == {"dlq"} and len(curves["dlq"]) == 1
     text = lq_sampled_section(SimpleNamespace(lq_sampled=curves | {"lqg": []}), d)
     assert LABELS["dlq"] in text and LABELS["lqg"] not in text

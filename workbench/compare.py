@@ -6,6 +6,12 @@ systems with the LQ curve and the passive point in one figure, the transmissibil
 functions of the systems (Fig. 11, |H1| from the simulated base and seat acceleration,
 with coherence) and the step response with the control element's force error
 (Fig. 12). Every number is from the exact model on the design's record.
+
+:func:`write_run_report` compares a design's traced fronts with its LQ baselines and
+writes the comparison's files and ``report.md`` (its text from
+:func:`workbench.report.run_report_markdown`). The design is read here, one floor above
+:mod:`workbench.lq` and :mod:`workbench.lq_sampled`, which take its values
+(:func:`design_lq_curve`, :func:`sampled_lq_baselines`).
 """
 
 from __future__ import annotations
@@ -19,13 +25,32 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from workbench import metrics
-from workbench.errors import InputError
-from workbench.outputs import write_csv
+from workbench import metrics, plots
+from workbench.constant_input import constant_input_line, constant_statistics
+from workbench.design_space import DESIGN_UNITS
+from workbench.errors import InputError, SolverError
+from workbench.evaluation import GainEvaluator, record_spread
+from workbench.lq import DEFAULT_R, LqCurve, lq_curve
+from workbench.lq_sampled import LABELS, SampledLqPoint, sampled_lq_curves
+from workbench.outputs import save_figure, write_csv, write_json, write_text
 from workbench.pareto import Front
+from workbench.report import run_report_markdown, write_input_psd
+from workbench.shaping import design_shaping_filter
+from workbench.stationary import augmented_plant
 from workbench.studies import Design
 
-__all__ = ["Comparison", "SystemRow", "compare", "pick_point"]
+__all__ = [
+    "Comparison",
+    "SystemRow",
+    "compare",
+    "pick_point",
+    "best_passive_rows",
+    "design_lq_curve",
+    "lq_baseline",
+    "sampled_lq_baselines",
+    "write_comparison",
+    "write_run_report",
+]
 
 log = logging.getLogger("workbench")
 
@@ -122,7 +147,18 @@ class Comparison:
         }
 
     def best_constant(self, system: str) -> Any | None:
-        """The constant-input point with the least TFE at no more travel than ``system``'s."""
+        """The constant-input point with the least TFE at no more travel than ``system``'s.
+
+        Parameters
+        ----------
+        system : str
+            A controlled system of the comparison.
+
+        Returns
+        -------
+        workbench.constant_input.ConstantPoint or None
+            ``None`` when no fixed input keeps within that travel.
+        """
         row = self.rows.get(system)
         pts = self.constant.get(system, [])
         within = [p for p in pts if row is not None and p.travel <= row.travel * (1 + 1e-9)]
@@ -185,6 +221,17 @@ class Comparison:
 def pick_point(front: Front, point: int | None) -> Any:
     """The front point to compare: ``point`` (1-based), or the softest optimal one.
 
+    Parameters
+    ----------
+    front : Front
+        A traced front.
+    point : int or None
+        The point's number (1-based), or ``None`` for the softest optimal point (No. N).
+
+    Returns
+    -------
+    workbench.pareto.FrontPoint
+
     Raises
     ------
     InputError
@@ -221,19 +268,105 @@ def _lq_row(row: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def design_lq_curve(design: Design) -> LqCurve:
+    """The design's LQ curve (:func:`workbench.lq.lq_curve`, no time-domain runs).
+
+    Its plant is the design's augmented plant with the shaping filter fitted to its
+    excitation (a record's fitted to its Welch PSD) and the default force lag.
+
+    Parameters
+    ----------
+    design : Design
+        The study.
+
+    Returns
+    -------
+    LqCurve
+    """
+    plant = augmented_plant(design, design_shaping_filter(design))
+    return lq_curve(plant, design.name)
+
+
 def lq_baseline(design: Design, seed: int | None = None, duration: float | None = None) -> Any:
     """The design's LQ curve with seeded white-noise runs through the shaping filter.
 
     The runs use the design's seed and record length (docs/science.md §6: the LQ controller
     feeds back shaping-filter states, so it is driven by white noise through the filter,
     not by the synthesised record).
-    """
-    from workbench.lq import lq_curve
 
+    Parameters
+    ----------
+    design : Design
+        The study.
+    seed : int or None
+        Seed of the white noise (default: the design's).
+    duration : float or None
+        Length of the runs, s (default: the design's record; 130 s without one).
+
+    Returns
+    -------
+    LqCurve
+        With :attr:`~workbench.lq.LqCurve.runs`.
+    """
     e = design.excitation
-    curve = lq_curve(design)  # a record's shaping filter is fitted to its Welch PSD
+    curve = design_lq_curve(design)  # a record's shaping filter is fitted to its Welch PSD
     length = duration or (design.measured_record().duration if e.record else e.duration)
     return curve.with_time_domain(e.seed if seed is None else seed, length or 130.0)
+
+
+def sampled_lq_baselines(
+    design: Design,
+    lq: LqCurve | None = None,
+    weights: Any = None,
+    force_limit: float | None = None,
+    seed: int | None = None,
+    duration: float | None = None,
+) -> dict[str, list[SampledLqPoint]]:
+    """The design's sampled LQ and LQG baselines (:func:`workbench.lq_sampled.
+    sampled_lq_curves` on the design's loop).
+
+    Parameters
+    ----------
+    design : Design
+        The study: its ``[loop]`` rate, delay and sensor noise; its ideal actuator's
+        force limit (default 2 kN without an ``[ideal]`` section).
+    lq : LqCurve or None
+        The design's LQ curve (its plant and r), or ``None`` to build it
+        (:func:`design_lq_curve`).
+    weights : sequence of float or None
+        ρ values, s⁻⁴ (default :data:`workbench.lq.DEFAULT_WEIGHTS`).
+    force_limit : float or None
+        Clip of the force command, N (default: the ideal actuator's ``max_force``).
+    seed : int or None
+        The white noise's seed (default the design's).
+    duration : float or None
+        The white noise's length, s (default the design's record; 130 s without one).
+
+    Returns
+    -------
+    dict
+        ``dlq`` and, where the sensors have noise, ``lqg``: one point per weight.
+    """
+    curve = design_lq_curve(design) if lq is None else lq
+    timing = design.timing
+    if force_limit is None:
+        ideal = design.systems.get("ideal")
+        force_limit = float(getattr(ideal.element, "max_force", 2000.0)) if ideal else 2000.0
+    e = design.excitation
+    length = duration or (design.measured_record().duration if e.record else e.duration)
+    lp = design.loop
+    noise = (lp.deflection.noise_rms, lp.accelerometer.noise_rms) if lp is not None else (0.0, 0.0)
+    return sampled_lq_curves(
+        curve.plant,
+        timing.period,
+        timing.delay,
+        force_limit,
+        float(length or 130.0),
+        e.seed if seed is None else int(seed),
+        noise,
+        weights,
+        curve.r if hasattr(curve, "r") else DEFAULT_R,
+    )
 
 
 def compare(
@@ -249,95 +382,40 @@ def compare(
 
     Parameters
     ----------
-    design
+    design : Design
         The study.
-    fronts
+    fronts : dict of str to Front
         Traced fronts by system.
-    point
+    point : int or None
         Point of every front to compare (default: the softest optimal point, No. N).
-    lq
+    lq : LqCurve or None
         An LQ baseline (:class:`workbench.lq.LqCurve`) or ``None``.
-    step_amplitude
+    step_amplitude : float
         Height of the base displacement step of Fig. 12, m.
-    passive_front
+    passive_front : Front or None
         The passive seat's own front (``[passive] design_bounds``), drawn with the others;
         with ``[passive]`` the best passive seat at each controlled point's travel is solved
         by the passive front's NLP at exactly that travel (``--epsilon``).
-    lq_sampled
+    lq_sampled : dict or None
         The sampled, delay-augmented LQ and the LQG baselines
-        (:func:`workbench.lq_sampled.sampled_lq_curves`), or ``None``.
+        (:func:`sampled_lq_baselines`), or ``None``.
+
+    Returns
+    -------
+    Comparison
     """
     sim_p = design.simulate("passive")
-    sp = sim_p.summary(design.suspension.travel_kind)
-    stats = _passive_statistics(design)
-    rows = {
-        "passive": SystemRow(
-            "passive",
-            sp["tfe"],
-            sp["travel"],
-            sp["travel_rms"],
-            end_stop_contacts=sp["end_stop_contacts"],
-            peak_acceleration=sp["peak_acceleration"],
-            **stats,
-        )
-    }
-    trans = {
-        "passive": metrics.transmissibility(
-            sim_p.base_acc, sim_p.seat_acc, sim_p.fs, transient=sim_p.transient
-        )
-    }
+    rows = {"passive": _passive_row(design, sim_p)}
+    trans = {"passive": _transmissibility(sim_p)}
     steps: dict[str, Any] = {}
-    from workbench.design_space import DESIGN_UNITS
-
     for system, front in fronts.items():
-        p = pick_point(front, point)
-        # a front that varied the seat's own parameters: its point's seat, not the design's
-        seat = {n: v for n, v in p.parameters.items() if n in DESIGN_UNITS} or None
-        ev = design.gain_evaluator(system, seat)
-        sim = ev.simulate(p.k1, p.k2)
-        s = sim.summary(design.suspension.travel_kind)
-        rows[system] = SystemRow(
-            system,
-            s["tfe"],
-            s["travel"],
-            s["travel_rms"],
-            p.k1,
-            p.k2,
-            p.point,
-            s["end_stop_contacts"],
-            s["peak_acceleration"],
-            p.damping_min,
-            p.delay_margin,
-            p.tfe_mean,
-            p.tfe_p95,
-            p.travel_p95,
-            dict(seat or {}),
+        row, trans[system], steps[system] = _controlled_row(
+            design, system, pick_point(front, point), step_amplitude
         )
-        trans[system] = metrics.transmissibility(
-            sim.base_acc, sim.seat_acc, sim.fs, transient=sim.transient
-        )
-        steps[system] = design.closed_loop(system, suspension=seat).step_response(
-            step_amplitude, 3.0, gains=(p.k1, p.k2)
-        )
-    from workbench.constant_input import constant_input_line, constant_statistics
-
-    constant = {
-        s: constant_input_line(design, s)
-        for s in design.systems
-        if s in ("semi-active", "active") and s in fronts
-    }
-    constant_stats = {}
-    for s, pts in constant.items():
-        within = [p for p in pts if p.travel <= rows[s].travel * (1 + 1e-9)]
-        if within:  # the statistics of the best fixed input at no more travel
-            constant_stats[s] = constant_statistics(design, min(within, key=lambda p: p.tfe))
-    lq_rows: list[dict[str, Any]] = []
-    lq_info: dict[str, Any] = {}
-    if lq is not None:
-        js = lq.to_json()
-        lq_rows = [_lq_row(row) for row in js["points"]]
-        lq_info = {k: v for k, v in js.items() if k in _LQ_INFO}
-    best = _best_passive(design, {s: r for s, r in rows.items() if s != "passive"})
+        rows[system] = row
+    constant, constant_stats = _constant_lines(design, fronts, rows)
+    lq_rows, lq_info = _lq_rows(lq)
+    best = best_passive_rows(design, {s: r for s, r in rows.items() if s != "passive"})
     return Comparison(
         design=design.name,
         rows=rows,
@@ -355,11 +433,89 @@ def compare(
     )
 
 
+def _transmissibility(sim: Any) -> metrics.Transmissibility:
+    """|H1| of a simulation's seat to base acceleration, after its transient."""
+    return metrics.transmissibility(sim.base_acc, sim.seat_acc, sim.fs, transient=sim.transient)
+
+
+def _passive_row(design: Design, sim: Any) -> SystemRow:
+    """The calibrated passive seat's row, from its simulation and its fresh records."""
+    sp = sim.summary(design.suspension.travel_kind)
+    stats = _passive_statistics(design)
+    return SystemRow(
+        "passive",
+        sp["tfe"],
+        sp["travel"],
+        sp["travel_rms"],
+        end_stop_contacts=sp["end_stop_contacts"],
+        peak_acceleration=sp["peak_acceleration"],
+        **stats,
+    )
+
+
+def _controlled_row(
+    design: Design, system: str, p: Any, step_amplitude: float
+) -> tuple[SystemRow, metrics.Transmissibility, Any]:
+    """A controlled system at its front's point ``p``: its row, its transmissibility and
+    its step response (on the point's own seat where its front varied the seat)."""
+    # a front that varied the seat's own parameters: its point's seat, not the design's
+    seat = {n: v for n, v in p.parameters.items() if n in DESIGN_UNITS} or None
+    ev = design.gain_evaluator(system, seat)
+    sim = ev.simulate(p.k1, p.k2)
+    s = sim.summary(design.suspension.travel_kind)
+    row = SystemRow(
+        system,
+        s["tfe"],
+        s["travel"],
+        s["travel_rms"],
+        p.k1,
+        p.k2,
+        p.point,
+        s["end_stop_contacts"],
+        s["peak_acceleration"],
+        p.damping_min,
+        p.delay_margin,
+        p.tfe_mean,
+        p.tfe_p95,
+        p.travel_p95,
+        dict(seat or {}),
+    )
+    trans = _transmissibility(sim)
+    step = design.closed_loop(system, suspension=seat).step_response(
+        step_amplitude, 3.0, gains=(p.k1, p.k2)
+    )
+    return row, trans, step
+
+
+def _constant_lines(
+    design: Design, fronts: dict[str, Front], rows: dict[str, SystemRow]
+) -> tuple[dict[str, list[Any]], dict[str, dict[str, float]]]:
+    """The constant-input lines of the traced semi-active and active systems, and the
+    fresh-record statistics of each one's best fixed input at no more travel."""
+    constant = {
+        s: constant_input_line(design, s)
+        for s in design.systems
+        if s in ("semi-active", "active") and s in fronts
+    }
+    constant_stats = {}
+    for s, pts in constant.items():
+        within = [p for p in pts if p.travel <= rows[s].travel * (1 + 1e-9)]
+        if within:  # the statistics of the best fixed input at no more travel
+            constant_stats[s] = constant_statistics(design, min(within, key=lambda p: p.tfe))
+    return constant, constant_stats
+
+
+def _lq_rows(lq: Any) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The LQ curve's points under the comparison's names, and its settings."""
+    if lq is None:
+        return [], {}
+    js = lq.to_json()
+    return [_lq_row(row) for row in js["points"]], {k: v for k, v in js.items() if k in _LQ_INFO}
+
+
 def _passive_statistics(design: Design) -> dict[str, float]:
     """The calibrated passive seat's TFE mean and 95th percentile and travel p95 (m) over
     the fresh records its fronts' points are re-evaluated on (none for a record)."""
-    from workbench.evaluation import GainEvaluator, record_spread
-
     m = design.base_motion()
     ev = GainEvaluator(
         design.closed_loop("passive"),
@@ -370,9 +526,22 @@ def _passive_statistics(design: Design) -> dict[str, float]:
     return {k: stats[k] for k in ("tfe_mean", "tfe_p95", "travel_p95") if k in stats}
 
 
-def _best_passive(design: Design, rows: dict[str, SystemRow]) -> dict[str, SystemRow]:
+def best_passive_rows(design: Design, rows: dict[str, SystemRow]) -> dict[str, SystemRow]:
     """The best passive seat at each controlled row's travel: the passive front's NLP at
-    ε = that travel (:meth:`workbench.pareto.ParetoProblem.trace` with ``epsilons``)."""
+    ε = that travel (:meth:`workbench.pareto.ParetoProblem.trace` with ``epsilons``).
+
+    Parameters
+    ----------
+    design : Design
+        The study (none without ``[passive] design_bounds``).
+    rows : dict of str to SystemRow
+        The controlled systems' rows (their travel, m).
+
+    Returns
+    -------
+    dict of str to SystemRow
+        By system, where the NLP at its travel is optimal.
+    """
     if design.passive_settings is None or not rows:
         return {}
     problem = design.pareto_problem("passive", progress=log.info)
@@ -408,24 +577,8 @@ def _level(p: Any) -> str:
     return f"{value:g} A" if name == "current" else f"{value / 1e3:g} kPa"
 
 
-def write_comparison(design: Design, comp: Comparison, out: Path) -> dict[str, Path]:
-    """Write the comparison's table (CSV), JSON and figures; returns the paths."""
-    from workbench import plots
-    from workbench.report import save_figure, write_input_psd, write_json
-
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {
-        "table": out / "comparison.csv",
-        "json": out / "comparison.json",
-        "fronts": out / "fronts.png",
-        "fronts_rms": out / "fronts_rms.png",
-        "transmissibility": out / "transmissibility.png",
-        "step": out / "step_response.png",
-    }
-    write_csv(comp.table(), paths["table"])
-    write_json(paths["json"], comp.to_json())
-    from workbench.lq_sampled import LABELS
-
+def _lq_lines(comp: Comparison) -> tuple[list[tuple[str, Any, Any]], list[tuple[str, Any, Any]]]:
+    """The LQ baselines' ``(label, travel m, TFE)`` curves at maximum and at rms travel."""
     lq_curves, lq_rms = [], []
     if comp.lq:
         tr = [r.get("travel") for r in comp.lq]
@@ -442,6 +595,38 @@ def write_comparison(design: Design, comp: Comparison, out: Path) -> dict[str, P
             tf = np.array([p.tfe for p in ok])
             lq_curves.append((LABELS[kind], np.array([p.travel for p in ok]), tf))
             lq_rms.append((LABELS[kind], np.array([p.travel_rms for p in ok]), tf))
+    return lq_curves, lq_rms
+
+
+def write_comparison(design: Design, comp: Comparison, out: Path) -> dict[str, Path]:
+    """Write the comparison's table (CSV), JSON and figures.
+
+    Parameters
+    ----------
+    design : Design
+        The study.
+    comp : Comparison
+        Its comparison.
+    out : Path
+        Output folder (created if needed).
+
+    Returns
+    -------
+    dict of str to Path
+        The files by role (``table``, ``json``, ``fronts``, ...).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "table": out / "comparison.csv",
+        "json": out / "comparison.json",
+        "fronts": out / "fronts.png",
+        "fronts_rms": out / "fronts_rms.png",
+        "transmissibility": out / "transmissibility.png",
+        "step": out / "step_response.png",
+    }
+    write_csv(comp.table(), paths["table"])
+    write_json(paths["json"], comp.to_json())
+    lq_curves, lq_rms = _lq_lines(comp)
     passive = comp.rows["passive"]
     drawn = list(comp.fronts.values())
     if comp.passive_front is not None:
@@ -482,3 +667,57 @@ def write_comparison(design: Design, comp: Comparison, out: Path) -> dict[str, P
             plots.step_figure(comp.steps, f"{design.name}: base displacement step"), paths["step"]
         )
     return paths
+
+
+def write_run_report(
+    design: Design,
+    passive: dict[str, Any],
+    fronts: dict[str, dict[str, Any]],
+    out: Path,
+    point: int | None = None,
+    lq: Any = None,
+) -> dict[str, Any]:
+    """Compare the systems and write ``report.md`` beside the tables and figures.
+
+    Parameters
+    ----------
+    design : Design
+        The study.
+    passive : dict
+        The passive summary.
+    fronts : dict of str to dict
+        Front JSON by system (as written by ``workbench pareto``).
+    out : Path
+        Output folder.
+    point : int or None
+        Point of every front to compare (default: No. N, the softest).
+    lq : LqCurve or None
+        The LQ baseline, or ``None``.
+
+    Returns
+    -------
+    dict
+        The comparison as JSON, with the report's path.
+    """
+    order = ("semi-active", "active", "ideal")
+    objs = {s: Front.from_json(fronts[s]) for s in order if s in fronts}
+    passive_front = Front.from_json(fronts["passive"]) if "passive" in fronts else None
+    for fr in objs.values():  # a point not on a front is refused before the LQ baseline
+        pick_point(fr, point)
+    if lq is None:
+        log.info("      LQ baseline (full-information state feedback, %s)", design.weighting)
+        lq = lq_baseline(design)
+    log.info("      sampled LQ and LQG baselines (the loop's rate, delay and force limit)")
+    try:
+        sampled = sampled_lq_baselines(design, lq=lq)
+    except SolverError as err:
+        log.warning("      the sampled LQ baselines are left out: %s", err)
+        sampled = {}
+    comp = compare(
+        design, objs, point=point, lq=lq, passive_front=passive_front, lq_sampled=sampled
+    )
+    write_comparison(design, comp, out)
+    text = design.travel_warning(passive) if "travel_max" in passive else None
+    warning = f"\n\n**Warning:** {text}." if text else ""
+    write_text(out / "report.md", run_report_markdown(design, comp, out, warning))
+    return comp.to_json() | {"report": str(out / "report.md")}

@@ -22,8 +22,9 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import InputError
+from workbench.evaluation import GainEvaluator, record_spread
 
-__all__ = ["ConstantPoint", "constant_input_line", "LEVELS"]
+__all__ = ["ConstantPoint", "constant_input_line", "constant_statistics", "LEVELS"]
 
 #: Levels of a line, evenly from the input's minimum to its maximum.
 LEVELS = 6
@@ -110,8 +111,6 @@ def constant_input_line(design: Any, system: str, count: int = LEVELS) -> list[C
         raise InputError("the passive seat has no control element: no constant-input line")
     if count < 2:
         raise InputError(f"constant-input line: {count} levels; expected at least 2")
-    from workbench.evaluation import GainEvaluator
-
     loop = design.closed_loop(system)
     el = loop.element
     names = [c.name for c in el.inputs]
@@ -149,8 +148,6 @@ def constant_statistics(design: Any, point: ConstantPoint) -> dict[str, float]:
     point
         The fixed input, as :func:`constant_input_line` gives it.
     """
-    from workbench.evaluation import GainEvaluator, record_spread
-
     spec = design.system(point.system)
     motions = design.spread_motions(spec.settings.spread_seeds)
     loop = design.closed_loop(point.system)

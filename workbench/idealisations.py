@@ -20,6 +20,7 @@ when they were traced from the same design.
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Callable
 from dataclasses import replace
@@ -28,15 +29,23 @@ from typing import Any
 
 import pandas as pd
 
+from workbench import plots
 from workbench.controller import VelocitySensor
 from workbench.errors import InputError
 from workbench.jsonsafe import json_text
-from workbench.outputs import write_csv, write_text
+from workbench.outputs import save_figure, versions, write_csv, write_text
 from workbench.pareto import Front
 from workbench.sensors import SensorSpec
 from workbench.studies import Design, LoopSpec
 
-__all__ = ["VARIANTS", "ABSCISSA_MARGIN", "variant", "trace_variants", "write_variants"]
+__all__ = [
+    "VARIANTS",
+    "ABSCISSA_MARGIN",
+    "variant",
+    "trace_variants",
+    "write_variants",
+    "stored_variants",
+]
 
 log = logging.getLogger("workbench")
 
@@ -112,10 +121,24 @@ def trace_variants(
 
 
 def write_variants(design: Design, system: str, fronts: dict[str, Front], out: Path) -> Path:
-    """Write ``idealisations_<system>.json``, ``.csv`` and ``.png``; returns the JSON path."""
-    from workbench import plots
-    from workbench.report import save_figure, versions
+    """Write ``idealisations_<system>.json``, ``.csv`` and ``.png``.
 
+    Parameters
+    ----------
+    design : Design
+        The design (its real loop: the softest point of each variant is evaluated there).
+    system : str
+        The controlled system.
+    fronts : dict of str to Front
+        The variants' fronts by name (:func:`trace_variants`).
+    out : Path
+        Output folder (created if needed).
+
+    Returns
+    -------
+    Path
+        The JSON path.
+    """
     out.mkdir(parents=True, exist_ok=True)
     evaluator = design.gain_evaluator(system)
     in_real = {}
@@ -150,10 +173,21 @@ def write_variants(design: Design, system: str, fronts: dict[str, Front], out: P
 
 
 def stored_variants(out: Path | None, design: Design) -> dict[str, dict[str, Any]]:
-    """The stored idealisations of ``design`` in ``out``, by system (same digest only):
-    ``{"fronts": {variant: Front}, "in_real_loop": {variant: evaluation JSON}}``."""
-    import json
+    """The stored idealisations of ``design`` in ``out``, by system (same digest only).
 
+    Parameters
+    ----------
+    out : Path or None
+        The output folder (``None`` or a missing folder: none).
+    design : Design
+        The design (its digest).
+
+    Returns
+    -------
+    dict
+        By system: ``{"fronts": {variant: Front}, "in_real_loop": {variant: evaluation
+        JSON}}``.
+    """
     found: dict[str, dict[str, Any]] = {}
     if out is None or not Path(out).is_dir():
         return found

@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import control
 import numpy as np
@@ -52,18 +52,7 @@ import scipy.optimize
 
 from workbench.errors import InputError, SolverError
 from workbench.jsonsafe import json_safe
-from workbench.shaping import DEFAULT_ORDER, ShapingFilter, design_shaping_filter
-from workbench.stationary import (
-    DEFAULT_BANDWIDTH_HZ,
-    OUTPUTS,
-    AugmentedPlant,
-    LinearLoop,
-    StationaryResult,
-    augmented_plant,
-)
-
-if TYPE_CHECKING:  # no runtime import: studies sits above this module
-    from workbench.studies import Design
+from workbench.stationary import OUTPUTS, AugmentedPlant, LinearLoop, StationaryResult
 
 __all__ = [
     "DEFAULT_R",
@@ -355,7 +344,13 @@ class LqCurve:
         return np.array([p.cost for p in self.points])
 
     def loop(self, i: int) -> LinearLoop:
-        """The closed loop of row ``i``."""
+        """The closed loop of row ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Index of the row (the point), 0-based.
+        """
         return self.plant.state_feedback(np.array(self.points[i].gain), system="lq")
 
     # -- time domain ----------------------------------------------------------------------
@@ -486,30 +481,26 @@ class LqCurve:
 
 
 def lq_curve(
-    design: Design,
+    plant: AugmentedPlant,
+    name: str,
     weights: Sequence[float] | np.ndarray = DEFAULT_WEIGHTS,
-    bandwidth_hz: float = DEFAULT_BANDWIDTH_HZ,
     r: float = DEFAULT_R,
-    shaping: ShapingFilter | None = None,
-    order: int = DEFAULT_ORDER,
 ) -> LqCurve:
-    """The LQ trade-off curve of a design over a sweep of the travel weight ρ.
+    """The LQ trade-off curve on an augmented plant over a sweep of the travel weight ρ.
 
     Parameters
     ----------
-    design
-        A loaded design whose excitation is a spectrum.
-    weights
+    plant : AugmentedPlant
+        The augmented plant with an actuator (:func:`workbench.stationary.augmented_plant`
+        of a design and the shaping filter fitted to its excitation,
+        :func:`workbench.shaping.design_shaping_filter`); its force lag's f_c is the
+        curve's ``bandwidth_hz``.
+    name : str
+        Name of the design study (the curve's ``design``).
+    weights : sequence of float
         ρ values, s⁻⁴ (positive; default :data:`DEFAULT_WEIGHTS`).
-    bandwidth_hz
-        f_c of the ideal actuator's force lag, Hz.
-    r
+    r : float
         Control weight, kg⁻² (default :data:`DEFAULT_R`).
-    shaping
-        The shaping filter; default: fitted to the design's excitation
-        (:func:`workbench.shaping.design_shaping_filter`).
-    order
-        Poles of the shaping filter when it is fitted here.
 
     Returns
     -------
@@ -518,7 +509,7 @@ def lq_curve(
     Raises
     ------
     InputError
-        Bad weights, a non-positive r or bandwidth, or a design driven by a record.
+        Bad weights, a non-positive r, or a passive plant (no actuator).
     SolverError
         If a Riccati equation has no stabilising solution.
     """
@@ -526,13 +517,11 @@ def lq_curve(
     if w.ndim != 1 or w.size == 0 or not np.all(np.isfinite(w)) or np.any(w <= 0):
         raise InputError(f"weights = {weights!r}: expected positive, finite values in s^-4")
     r = _check_weight(r, "r")
-    sf = design_shaping_filter(design, order) if shaping is None else shaping
-    plant = augmented_plant(design, sf, bandwidth_hz)
     points = tuple(lq_point(plant, float(rho), r) for rho in w)
     return LqCurve(
-        design=design.name,
+        design=name,
         points=points,
-        bandwidth_hz=float(bandwidth_hz),
+        bandwidth_hz=float(plant.bandwidth_hz),
         r=r,
         weighting=plant.weighting,
         anchors=plant.anchors,

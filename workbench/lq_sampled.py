@@ -33,19 +33,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import control
 import numpy as np
 
 from workbench.errors import InputError, SolverError
 from workbench.jsonsafe import json_safe
+from workbench.lq import DEFAULT_R, DEFAULT_WEIGHTS
 from workbench.shaping import covariance_discretization
 from workbench.stability import delayed_hold
 from workbench.stationary import OUTPUTS, AugmentedPlant
-
-if TYPE_CHECKING:
-    from workbench.studies import Design
 
 __all__ = [
     "DelayedPlant",
@@ -100,7 +98,21 @@ class DelayedPlant:
 
 
 def delayed_plant(plant: AugmentedPlant, period: float, delay: float) -> DelayedPlant:
-    """Sample the augmented plant with the exact delayed hold (module docstring)."""
+    """Sample the augmented plant with the exact delayed hold (module docstring).
+
+    Parameters
+    ----------
+    plant : AugmentedPlant
+        The augmented plant with an actuator (:func:`workbench.stationary.augmented_plant`).
+    period : float
+        The controller's period T, s (> 0).
+    delay : float
+        The loop's dead time τ, s (≥ 0).
+
+    Returns
+    -------
+    DelayedPlant
+    """
     if not (math.isfinite(period) and period > 0):
         raise InputError(f"period {period!r} s: expected > 0")
     a, bu, bn = plant.A, plant.B_u, plant.B_noise
@@ -144,7 +156,21 @@ def delayed_plant(plant: AugmentedPlant, period: float, delay: float) -> Delayed
 def discrete_lq_gain(dp: DelayedPlant, weight: float, r: float) -> np.ndarray:
     """K of u_j = −K ζ_j (zeros on the dropped states) by ``control.dlqr``.
 
-    Per-sample cost a_w² + ρ s² + r u² (ρ in s⁻⁴, r in kg⁻²).
+    Per-sample cost a_w² + ρ s² + r u².
+
+    Parameters
+    ----------
+    dp : DelayedPlant
+        The sampled plant.
+    weight : float
+        ρ, s⁻⁴.
+    r : float
+        Control weight, kg⁻².
+
+    Returns
+    -------
+    numpy.ndarray
+        K, one entry per state of ζ (N per state unit).
     """
     k = dp.keep
     a, b = dp.A[np.ix_(k, k)], dp.B[k]
@@ -166,9 +192,9 @@ def kalman_gain(dp: DelayedPlant, noise: tuple[float, float]) -> np.ndarray:
 
     Parameters
     ----------
-    dp
+    dp : DelayedPlant
         The sampled plant.
-    noise
+    noise : tuple of float
         rms of the deflection (m) and seat-acceleration (m/s²) measurement noise, each
         > 0.
     """
@@ -238,6 +264,23 @@ def simulate(
     ζ̂_{j+1} = A ζ̂_j + B u_j + L (y_j − C ζ̂_j), y the measured deflection and seat
     acceleration with seeded white noise of the rms ``noise`` (m, m/s²).
 
+    Parameters
+    ----------
+    dp : DelayedPlant
+        The sampled plant.
+    gain : numpy.ndarray
+        K of u_j = −K ζ_j (:func:`discrete_lq_gain`).
+    n_samples : int
+        Samples of the run (at the controller's rate).
+    seed : int
+        Seed of the process (and measurement) noise.
+    force_limit : float
+        Clip of the force command, N.
+    kalman : numpy.ndarray or None
+        The predictor gain (:func:`kalman_gain`) for the LQG; ``None``: full information.
+    noise : tuple of float
+        rms of the deflection (m) and seat-acceleration (m/s²) measurement noise.
+
     Returns
     -------
     dict
@@ -284,50 +327,48 @@ def simulate(
 
 
 def sampled_lq_curves(
-    design: Design,
+    plant: AugmentedPlant,
+    period: float,
+    delay: float,
+    force_limit: float,
+    duration: float,
+    seed: int,
+    noise: tuple[float, float] = (0.0, 0.0),
     weights: Sequence[float] | np.ndarray | None = None,
-    force_limit: float | None = None,
-    seed: int | None = None,
-    duration: float | None = None,
-    lq: Any = None,
+    r: float = DEFAULT_R,
 ) -> dict[str, list[SampledLqPoint]]:
-    """Both baselines (``dlq``, ``lqg``) over the LQ curve's travel weights.
+    """Both baselines (``dlq``, ``lqg``) over the travel weights.
 
-    Returns only the baselines that exist: no ``lqg`` where the design's sensors have no
-    noise (a Kalman filter of noise-free measurements is no estimate) or no steady-state
-    filter exists.
+    Returns only the baselines that exist: no ``lqg`` where the sensors have no noise (a
+    Kalman filter of noise-free measurements is no estimate) or no steady-state filter
+    exists. (:func:`workbench.compare.sampled_lq_baselines` takes these values from a
+    design.)
 
     Parameters
     ----------
-    design
-        The study: its ``[loop]`` rate, delay and sensor noise; its ideal actuator's
-        force limit (default 2 kN without an ``[ideal]`` section).
-    weights
-        ρ values, s⁻⁴ (default those of the LQ curve).
-    force_limit
-        Clip of the force command, N (default: the ideal actuator's ``max_force``).
-    seed, duration
-        The white noise's seed and length, s (default the design's seed and record).
-    lq
-        The design's :class:`workbench.lq.LqCurve` (its plant and weights), or ``None``
-        to build it.
+    plant : AugmentedPlant
+        The LQ curve's augmented plant (:attr:`workbench.lq.LqCurve.plant`).
+    period : float
+        The controller's period, s.
+    delay : float
+        The loop's dead time, s.
+    force_limit : float
+        Clip of the force command, N.
+    duration : float
+        Length of the white-noise runs, s.
+    seed : int
+        The white noise's seed.
+    noise : tuple of float
+        rms of the deflection (m) and seat-acceleration (m/s²) measurement noise; no
+        LQG unless both are > 0.
+    weights : sequence of float or None
+        ρ values, s⁻⁴ (default :data:`workbench.lq.DEFAULT_WEIGHTS`).
+    r : float
+        Control weight, kg⁻² (the LQ curve's).
     """
-    from workbench.lq import DEFAULT_R, DEFAULT_WEIGHTS, lq_curve
-
-    curve = lq_curve(design) if lq is None else lq
-    plant = curve.plant
     rho = np.asarray(DEFAULT_WEIGHTS if weights is None else weights, dtype=float)
-    timing = design.timing
-    dp = delayed_plant(plant, timing.period, timing.delay)
-    if force_limit is None:
-        ideal = design.systems.get("ideal")
-        force_limit = float(getattr(ideal.element, "max_force", 2000.0)) if ideal else 2000.0
-    e = design.excitation
-    length = duration or (design.measured_record().duration if e.record else e.duration)
-    n = int(round(float(length or 130.0) / timing.period))
-    seed = e.seed if seed is None else int(seed)
-    lp = design.loop
-    noise = (lp.deflection.noise_rms, lp.accelerometer.noise_rms) if lp is not None else (0.0, 0.0)
+    dp = delayed_plant(plant, period, delay)
+    n = int(round(float(duration) / period))
     out: dict[str, list[SampledLqPoint]] = {"dlq": []}
     L = None
     if all(v > 0 for v in noise):  # without sensor noise there is no LQG to speak of
@@ -337,7 +378,7 @@ def sampled_lq_curves(
         except SolverError:
             L = None
     for w in rho:
-        K = discrete_lq_gain(dp, float(w), curve.r if hasattr(curve, "r") else DEFAULT_R)
+        K = discrete_lq_gain(dp, float(w), r)
         res = simulate(dp, K, n, seed, force_limit)
         out["dlq"].append(SampledLqPoint("dlq", float(w), **res))
         if L is not None:

@@ -13,22 +13,32 @@
   run never leaves a stale lock); a second run on the same folder is refused with the
   holder named (pid, host, command, since when). The worker processes of one run write
   under their parent's lock.
+- **What every result file carries.** :func:`write_json` writes JSON
+  (:func:`workbench.jsonsafe.json_text`), :func:`save_figure` a PNG at 130 dpi, and
+  :func:`versions` names the package versions a result depends on.
+
+This is the ground floor of writing results: it imports nothing of the workbench but
+:mod:`workbench.errors` and :mod:`workbench.jsonsafe` (which imports only NumPy).
 """
 
 from __future__ import annotations
 
 import fcntl
+import io
 import json
 import os
+import platform
 import re
 import socket
 import sys
 import tempfile
 import time
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 from workbench.errors import InputError
+from workbench.jsonsafe import json_text
 
 __all__ = [
     "plain_name",
@@ -37,6 +47,9 @@ __all__ = [
     "write_bytes",
     "write_csv",
     "write_figure",
+    "write_json",
+    "save_figure",
+    "versions",
     "OutputLock",
     "check_writable",
     "install_text",
@@ -49,6 +62,20 @@ _NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,127}")
 
 def plain_name(name: Any, key: str = "name", source: str = "") -> str:
     """``name`` if it is a plain name (a folder name under ``results/``), else refused.
+
+    Parameters
+    ----------
+    name : Any
+        The name to check (a design's or sweep's ``name``).
+    key : str
+        What the name is, for the message (e.g. ``"name"``).
+    source : str
+        Where it was read (a file), for the message; empty if unknown.
+
+    Returns
+    -------
+    str
+        ``name``, unchanged.
 
     Raises
     ------
@@ -67,14 +94,38 @@ def plain_name(name: Any, key: str = "name", source: str = "") -> str:
 
 
 def safe_stem(stem: str) -> str:
-    """A file's stem made a plain name (other characters as ``_``), for a default name."""
+    """A file's stem made a plain name (other characters as ``_``), for a default name.
+
+    Parameters
+    ----------
+    stem : str
+        A file's stem (its name without the suffix).
+
+    Returns
+    -------
+    str
+        A plain name (:func:`plain_name` accepts it), at most 128 characters.
+    """
     text = re.sub(r"[^A-Za-z0-9_.-]", "_", stem).replace("..", "_")
     text = text.lstrip(".-") or "design"
     return text[:128]
 
 
 def write_bytes(path: Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (a temporary file beside it, then a rename)."""
+    """Write ``data`` to ``path`` atomically (a temporary file beside it, then a rename).
+
+    Parameters
+    ----------
+    path : Path
+        The file to write (its folder must exist).
+    data : bytes
+        Its content.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -88,23 +139,113 @@ def write_bytes(path: Path, data: bytes) -> Path:
 
 
 def write_text(path: Path, text: str) -> Path:
-    """Write UTF-8 ``text`` to ``path`` atomically."""
+    """Write UTF-8 ``text`` to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write (its folder must exist).
+    text : str
+        Its content.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     return write_bytes(path, text.encode("utf-8"))
 
 
 def write_csv(frame: Any, path: Path, **kwargs: Any) -> Path:
-    """Write a pandas frame as CSV atomically (``index=False`` unless given)."""
+    """Write a pandas frame as CSV atomically (``index=False`` unless given).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The table.
+    path : Path
+        The file to write (its folder must exist).
+    **kwargs : Any
+        Passed to ``DataFrame.to_csv``.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     kwargs.setdefault("index", False)
     return write_text(path, frame.to_csv(**kwargs))
 
 
 def write_figure(fig: Any, path: Path, dpi: int = 130) -> Path:
-    """Save a matplotlib figure atomically (the format from ``path``'s suffix)."""
-    import io
+    """Save a matplotlib figure atomically (the format from ``path``'s suffix).
 
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure (left open).
+    path : Path
+        The file to write (its folder must exist); ``.png`` unless another suffix.
+    dpi : int
+        Resolution, dots per inch.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     buf = io.BytesIO()
     fig.savefig(buf, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
     return write_bytes(path, buf.getvalue())
+
+
+def save_figure(fig: Any, path: Path) -> None:
+    """Write a figure as PNG (130 dpi) and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure (closed afterwards).
+    path : Path
+        The file to write (its folder must exist).
+    """
+    # pyplot is heavy and picks a backend: imported only here, where a figure (made
+    # through pyplot by workbench.plots, so already imported) is saved
+    import matplotlib.pyplot as plt
+
+    write_figure(fig, path, dpi=130)
+    plt.close(fig)
+
+
+def write_json(path: Path, obj: dict[str, Any]) -> None:
+    """Write a JSON file (:func:`workbench.jsonsafe.json_text`: NaN as null, NumPy as Python).
+
+    Parameters
+    ----------
+    path : Path
+        The file to write (its folder must exist).
+    obj : dict
+        The content; a trailing newline follows the text.
+    """
+    write_text(path, json_text(obj) + "\n")
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python and of the packages the results depend on.
+
+    Returns
+    -------
+    dict of str to str
+        ``python`` and ``workbench``, ``casadi``, ``numpy``, ``scipy``, ``control``
+        (``"not installed"`` for a missing one).
+    """
+    out = {"python": platform.python_version()}
+    for pkg in ("workbench", "casadi", "numpy", "scipy", "control"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
 
 
 def install_text(path: Path, text: str, force: bool = False) -> Path:
@@ -113,11 +254,11 @@ def install_text(path: Path, text: str, force: bool = False) -> Path:
 
     Parameters
     ----------
-    path
+    path : Path
         The file to write (e.g. ``data/actuators/<study>.json``).
-    text
+    text : str
         Its new content (JSON).
-    force
+    force : bool
         Replace an existing fit that differs.
 
     Raises
@@ -173,6 +314,16 @@ def _json_differences(old: str, new: str, most: int = 6) -> list[str]:
 def check_writable(out: Path) -> Path:
     """Create ``out`` (and parents) and check that a file can be written there, before work.
 
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+
+    Returns
+    -------
+    Path
+        ``out``.
+
     Raises
     ------
     InputError
@@ -197,9 +348,9 @@ class OutputLock:
 
     Parameters
     ----------
-    out
+    out : Path
         The output folder (created, and checked writable, before the lock is taken).
-    command
+    command : str
         What holds it, for the message a second run gets (e.g. ``"workbench run"``).
 
     Raises

@@ -13,6 +13,7 @@ Every result is written to the output folder as soon as it exists.
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import sys
@@ -23,8 +24,11 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from workbench.compare import write_run_report
 from workbench.errors import InputError, SolverError
-from workbench.report import versions, write_evaluation, write_front, write_json
+from workbench.identify import identify_study, install_fit
+from workbench.outputs import versions, write_json
+from workbench.report import write_evaluation, write_front
 from workbench.studies import Design, load_design
 
 __all__ = ["refit_elements", "run_design", "trace_fronts", "stored_or_traced_fronts"]
@@ -74,13 +78,13 @@ def trace_fronts(
 
     Parameters
     ----------
-    design
+    design : Design
         The study (its file is what the workers load).
-    systems
+    systems : list of str
         Controlled systems to trace.
-    out
+    out : Path
         Output folder: each front lands there as ``pareto_<system>.json`` when it is done.
-    workers
+    workers : int or None
         Worker processes (default: ``WORKBENCH_WORKERS`` if set, else the number of
         cores, at most the number of systems).
     """
@@ -124,9 +128,21 @@ def stored_or_traced_fronts(
     A front stored in ``out/pareto_<system>.json`` is used when it was traced from the
     same resolved study (same digest); otherwise (or with ``refresh``, or when the file
     is not a readable front) it is traced, and the file written anew.
-    """
-    import json
 
+    Parameters
+    ----------
+    design : Design
+        The study.
+    out : Path
+        Output folder: where the stored fronts are, and the traced ones are written.
+    refresh : bool
+        Trace every front anew, stored or not.
+
+    Returns
+    -------
+    dict of str to dict
+        Front JSON by system.
+    """
     systems = [s for s in ("semi-active", "active") if s in design.systems]
     if design.passive_settings is not None:
         systems.append("passive")
@@ -183,13 +199,13 @@ def refit_elements(
 
     Parameters
     ----------
-    design
+    design : Design
         The study.
-    out
+    out : Path
         The run's output folder.
-    studies_dir
+    studies_dir : Path
         Where the identification studies are (default: the project's ``identification/``).
-    data_root
+    data_root : Path or None
         Folder of the measured data, overriding each study's ``data_root``.
 
     Returns
@@ -205,10 +221,6 @@ def refit_elements(
     SolverError
         When a fit does not converge (its partial results are written first).
     """
-    import json
-
-    from workbench.identify import identify_study, install_fit
-
     folder = out / "refit" / "actuators"
     folder.mkdir(parents=True, exist_ok=True)
     files = _element_files(design)
@@ -258,14 +270,14 @@ def run_design(
 
     Parameters
     ----------
-    design
+    design : Design
         The study.
-    out
+    out : Path
         Output folder.
-    refit
+    refit : bool
         Identify the fitted elements afresh from the measured data first
         (:func:`refit_elements`) and use those fits for this run only.
-    data_root
+    data_root : Path or None
         With ``refit``: folder of the measured data, overriding the studies' own.
 
     Returns
@@ -273,8 +285,6 @@ def run_design(
     dict
         The run's summary (also written as ``run.json``).
     """
-    from workbench.report import write_run_report
-
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     controlled = [s for s in ("semi-active", "active") if s in design.systems]

@@ -83,7 +83,21 @@ def transmissibility_figure(
     title: str,
     f_range: tuple[float, float] = (0.3, 20),
 ) -> Figure:
-    """|H1| transmissibility and coherence of seat to base acceleration (Fig. 11)."""
+    """|H1| transmissibility and coherence of seat to base acceleration (Fig. 11).
+
+    Parameters
+    ----------
+    curves : sequence of (str, Transmissibility)
+        Each curve's legend label and its transmissibility.
+    title : str
+        Figure title.
+    f_range : tuple of float
+        Frequency range drawn, Hz.
+
+    Returns
+    -------
+    Figure
+    """
     fig, (ax_h, ax_c) = plt.subplots(
         2, 1, figsize=(7, 5.5), sharex=True, gridspec_kw={"height_ratios": [2.2, 1]}
     )
@@ -106,7 +120,19 @@ def transmissibility_figure(
 
 
 def time_history_figure(sim: Simulation, window: float = 20.0) -> Figure:
-    """Base and seat acceleration, and suspension deflection, over a window after the transient."""
+    """Base and seat acceleration, and suspension deflection, over a window after the transient.
+
+    Parameters
+    ----------
+    sim : Simulation
+        The simulation.
+    window : float
+        Length of the window drawn, s.
+
+    Returns
+    -------
+    Figure
+    """
     i0 = int(round(sim.transient * sim.fs))
     i1 = min(sim.t.size, i0 + int(round(window * sim.fs)))
     t = sim.t[i0:i1]
@@ -147,6 +173,13 @@ def _number_points(
         )
 
 
+#: Markers of the systems' fronts.
+_MARKERS = {"semi-active": "s", "active": "o", "ideal": "^", "passive": "D"}
+#: Where each front's point numbers sit (points), front by front in turn: on alternating
+#: sides of its line, so that the numbers of fronts that run close together stay apart.
+_NUMBER_OFFSETS = ((4, 4), (-9, -11), (4, -11))
+
+
 def front_figure(
     fronts: Sequence,
     title: str,
@@ -160,63 +193,85 @@ def front_figure(
 
     Parameters
     ----------
-    fronts
-        :class:`workbench.pareto.Front` objects.
-    title
+    fronts : sequence of workbench.pareto.Front
+        The fronts.
+    title : str
         Figure title.
-    passive
+    passive : dict or None
         ``{"tfe", "travel"}`` of the passive seat (m), or ``None`` (taken from a front).
-    lq
+    lq : sequence or None
         Optional ``(label, travel_m, tfe)`` curves of LQ baselines.
-    travel_limit
+    travel_limit : float or None
         The design's travel limit, m.
-    labels
+    labels : sequence of str or None
         A legend label per front (default: its system).
-    constant
+    constant : dict or None
         Constant-input lines by system: ``[(travel m, TFE, label), ...]`` (the element
         with no controller, :mod:`workbench.constant_input`).
+
+    Returns
+    -------
+    Figure
     """
     fig, ax = plt.subplots(figsize=(7, 4.8))
-    markers = {"semi-active": "s", "active": "o", "ideal": "^", "passive": "D"}
     colours: dict[str, str] = {}
-    # Numbers in each front's own colour, on alternating sides of its line, so that the
-    # numbers of fronts that run close together stay apart.
-    offsets = ((4, 4), (-9, -11), (4, -11))
     for i, fr in enumerate(fronts):
-        pts = [p for p in fr.points if p.status == "optimal"]
-        x = [p.travel * 1e3 for p in pts]
-        y = [p.tfe for p in pts]
-        label = fr.system if labels is None else labels[i]
-        if labels is None and fr.system == "passive":
-            label = _passive_label(fr)
-        marker = markers.get(fr.system, "o") if labels is None else "os^vD<>"[i % 7]
-        style = {"color": "0.35"} if fr.system == "passive" and labels is None else {}
-        (line,) = ax.plot(x, y, "-", marker=marker, ms=5, label=label, **style)
-        colours[fr.system] = line.get_color()
-        stats = [p for p in pts if np.isfinite(getattr(p, "tfe_p95", np.nan))]
-        if stats:  # over fresh records: the mean, with a bar up to the 95th percentile
-            mx = np.array([p.travel_mean for p in stats]) * 1e3
-            my = np.array([p.tfe_mean for p in stats])
-            ax.errorbar(
-                mx,
-                my,
-                xerr=[np.zeros_like(mx), np.array([p.travel_p95 for p in stats]) * 1e3 - mx],
-                yerr=[np.zeros_like(my), np.array([p.tfe_p95 for p in stats]) - my],
-                fmt="none",
-                ecolor=line.get_color(),
-                alpha=0.45,
-                lw=1,
-                capsize=2,
-            )
-        _number_points(
-            ax,
-            [(p.point, p.travel * 1e3, p.tfe) for p in pts],
-            color=line.get_color(),
-            offset=offsets[i % len(offsets)],
-        )
+        colours[fr.system] = _draw_front(ax, fr, i, labels)
         passive = passive or fr.passive or None
         travel_limit = travel_limit or fr.travel_limit
-    for system, pts in (constant or {}).items():
+    _draw_constant_lines(ax, constant or {}, colours)
+    _draw_lq(ax, lq)
+    if passive:
+        ax.plot(passive["travel"] * 1e3, passive["tfe"], "k*", ms=12, label="passive (calibrated)")
+    if travel_limit:
+        ax.axvline(travel_limit * 1e3, color="C3", ls=":", lw=1, label="travel limit")
+    ax.set_xlabel("suspension travel s_t (max |q1 − qs|), mm")
+    ax.set_ylabel("TFE (weighted seat / base), –")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    _legend_below(fig, ax)
+    return fig
+
+
+def _draw_front(ax: Axes, fr, i: int, labels: Sequence[str] | None) -> str:
+    """Draw the ``i``-th front of :func:`front_figure` (its optimal points, numbered, with
+    bars over fresh records); returns its colour."""
+    pts = [p for p in fr.points if p.status == "optimal"]
+    x = [p.travel * 1e3 for p in pts]
+    y = [p.tfe for p in pts]
+    label = fr.system if labels is None else labels[i]
+    if labels is None and fr.system == "passive":
+        label = _passive_label(fr)
+    marker = _MARKERS.get(fr.system, "o") if labels is None else "os^vD<>"[i % 7]
+    style = {"color": "0.35"} if fr.system == "passive" and labels is None else {}
+    (line,) = ax.plot(x, y, "-", marker=marker, ms=5, label=label, **style)
+    stats = [p for p in pts if np.isfinite(getattr(p, "tfe_p95", np.nan))]
+    if stats:  # over fresh records: the mean, with a bar up to the 95th percentile
+        mx = np.array([p.travel_mean for p in stats]) * 1e3
+        my = np.array([p.tfe_mean for p in stats])
+        ax.errorbar(
+            mx,
+            my,
+            xerr=[np.zeros_like(mx), np.array([p.travel_p95 for p in stats]) * 1e3 - mx],
+            yerr=[np.zeros_like(my), np.array([p.tfe_p95 for p in stats]) - my],
+            fmt="none",
+            ecolor=line.get_color(),
+            alpha=0.45,
+            lw=1,
+            capsize=2,
+        )
+    _number_points(
+        ax,
+        [(p.point, p.travel * 1e3, p.tfe) for p in pts],
+        color=line.get_color(),
+        offset=_NUMBER_OFFSETS[i % len(_NUMBER_OFFSETS)],
+    )
+    return line.get_color()
+
+
+def _draw_constant_lines(ax: Axes, constant: dict, colours: dict[str, str]) -> None:
+    """The constant-input lines, dotted in their system's colour, their ends labelled."""
+    for system, pts in constant.items():
         xs = [t * 1e3 for t, _, _ in pts]
         color = colours.get(system, "0.45")
         ax.plot(
@@ -237,20 +292,14 @@ def front_figure(
                 fontsize=6,
                 color=color,
             )
+
+
+def _draw_lq(ax: Axes, lq: Sequence | None) -> None:
+    """The LQ baselines' ``(label, travel m, TFE)`` curves, in :data:`LQ_STYLES`."""
     for j, (label, travel, tfe) in enumerate(lq or []):
         ax.plot(
             np.asarray(travel) * 1e3, tfe, LQ_STYLES[j % len(LQ_STYLES)], color="0.3", label=label
         )
-    if passive:
-        ax.plot(passive["travel"] * 1e3, passive["tfe"], "k*", ms=12, label="passive (calibrated)")
-    if travel_limit:
-        ax.axvline(travel_limit * 1e3, color="C3", ls=":", lw=1, label="travel limit")
-    ax.set_xlabel("suspension travel s_t (max |q1 − qs|), mm")
-    ax.set_ylabel("TFE (weighted seat / base), –")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    _legend_below(fig, ax)
-    return fig
 
 
 def _legend_below(fig: Figure, ax: Axes) -> None:
@@ -296,7 +345,6 @@ def front_rms_figure(
         ``(label, travel_rms_m, tfe)`` curves.
     """
     fig, ax = plt.subplots(figsize=(7, 4.8))
-    markers = {"semi-active": "s", "active": "o", "ideal": "^", "passive": "D"}
     for fr in fronts:
         pts = [p for p in fr.points if p.status == "optimal"]
         label = _passive_label(fr) if fr.system == "passive" else fr.system
@@ -305,15 +353,12 @@ def front_rms_figure(
             [p.travel_rms * 1e3 for p in pts],
             [p.tfe for p in pts],
             "-",
-            marker=markers.get(fr.system, "o"),
+            marker=_MARKERS.get(fr.system, "o"),
             ms=5,
             label=label,
             **style,
         )
-    for j, (label, travel, tfe) in enumerate(lq or []):
-        ax.plot(
-            np.asarray(travel) * 1e3, tfe, LQ_STYLES[j % len(LQ_STYLES)], color="0.3", label=label
-        )
+    _draw_lq(ax, lq)
     if passive:
         ax.plot(
             passive["travel_rms"] * 1e3, passive["tfe"], "k*", ms=12, label="passive (calibrated)"
@@ -328,7 +373,19 @@ def front_rms_figure(
 
 def gains_figure(front, title: str) -> Figure:
     """The optimal decision variables against the point number (Figs 9–10): the gains
-    k1, k2 and any of the seat's own parameters the front varies (c_s, d_s)."""
+    k1, k2 and any of the seat's own parameters the front varies (c_s, d_s).
+
+    Parameters
+    ----------
+    front : workbench.pareto.Front
+        The front.
+    title : str
+        Figure title (the design's name).
+
+    Returns
+    -------
+    Figure
+    """
     pts = [p for p in front.points if p.status == "optimal"]
     names = list(front.settings.bounds)
     labels = {"k1": "k1, kN/m", "k2": "k2, kN s/m", "cs": "c_s, kN/m", "ds": "d_s, kN s/m"}

@@ -1,58 +1,49 @@
-"""Writing results: evaluation files, and the report of ``workbench run``.
+"""Writing results: evaluation files, fronts, and the text of ``report.md``.
 
 Everything lands in one output folder (``results/<design>/`` by default): tables
 (CSV), ``summary.json`` (with the resolved study and the package versions), figures
 (PNG) and ``report.md``. Each file is written as soon as its result exists, so a
 later failure loses nothing already computed.
+
+The comparison of the systems and the writing of ``report.md`` sit one floor up, in
+:func:`workbench.compare.write_run_report`; this module gives it the report's text
+(:func:`run_report_markdown`). The ground floor of every file written here (atomic
+writes, :func:`~workbench.outputs.write_json`, :func:`~workbench.outputs.save_figure`,
+:func:`~workbench.outputs.versions`) is :mod:`workbench.outputs`.
 """
 
 from __future__ import annotations
 
-import logging
 import math
-import platform
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 
 from workbench import excitation as exc
 from workbench import metrics, plots
 from workbench.closed_loop import Simulation
-from workbench.errors import InputError, SolverError
-from workbench.jsonsafe import json_text
-from workbench.outputs import write_csv, write_figure, write_text
+from workbench.errors import InputError
+from workbench.idealisations import stored_variants
+from workbench.lq_sampled import LABELS
+from workbench.outputs import save_figure, versions, write_csv, write_json
+from workbench.record_input import WELCH_SEGMENT
+from workbench.shaping import design_shaping_filter
+from workbench.stability import DELAY_SEARCH_MAX, GAIN_SEARCH_MAX
 from workbench.studies import Design
 
 __all__ = [
     "write_evaluation",
     "write_front",
     "write_gain_table",
-    "write_run_report",
+    "write_grid_check",
+    "write_input_psd",
+    "run_report_markdown",
     "versions",
     "save_figure",
     "write_json",
 ]
-
-log = logging.getLogger("workbench")
-
-
-def versions() -> dict[str, str]:
-    """Versions of Python and of the packages the results depend on."""
-    out = {"python": platform.python_version()}
-    for pkg in ("workbench", "casadi", "numpy", "scipy", "control"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
-
-
-def write_json(path: Path, obj: dict[str, Any]) -> None:
-    """Write a JSON file (:func:`workbench.jsonsafe.json_text`: NaN as null, NumPy as Python)."""
-    write_text(path, json_text(obj) + "\n")
 
 
 def _prepare(out: Path) -> Path:
@@ -61,12 +52,6 @@ def _prepare(out: Path) -> Path:
     except OSError as err:
         raise InputError(f"cannot create the output folder {out}: {err.strerror}") from None
     return out
-
-
-def save_figure(fig: plt.Figure, path: Path) -> None:
-    """Write a figure as PNG (130 dpi) and close it."""
-    write_figure(fig, path, dpi=130)
-    plt.close(fig)
 
 
 def write_evaluation(design: Design, sim: Simulation, out: Path) -> Path:
@@ -80,12 +65,17 @@ def write_evaluation(design: Design, sim: Simulation, out: Path) -> Path:
 
     Parameters
     ----------
-    design
+    design : Design
         The study.
-    sim
+    sim : Simulation
         Its simulation.
-    out
+    out : Path
         Output folder (created if needed).
+
+    Returns
+    -------
+    Path
+        ``out``.
     """
     out = _prepare(out)
     tag = sim.system.replace(" ", "_")
@@ -108,9 +98,20 @@ def write_evaluation(design: Design, sim: Simulation, out: Path) -> Path:
 
 
 def write_gain_table(doc: dict[str, Any], out: Path) -> Path:
-    """Write the evaluation of a gains file: ``gains_<system>.csv`` and ``.json``."""
-    import pandas as pd
+    """Write the evaluation of a gains file: ``gains_<system>.csv`` and ``.json``.
 
+    Parameters
+    ----------
+    doc : dict
+        The evaluation as JSON: ``system`` and ``results`` (one record per gain pair).
+    out : Path
+        Output folder (created if needed).
+
+    Returns
+    -------
+    Path
+        The CSV's path.
+    """
     out = _prepare(out)
     tag = doc["system"]
     write_csv(pd.DataFrame(doc["results"]), out / f"gains_{tag}.csv")
@@ -123,7 +124,23 @@ def write_front(design: Design, front: Any, out: Path, tag: str | None = None) -
 
     ``tag`` defaults to the front's system (the file ``workbench compare`` reuses); the
     points of ``workbench pareto --epsilon`` go to ``pareto_<system>_epsilon.*`` so that
-    they never stand in for the traced front. Returns the JSON path.
+    they never stand in for the traced front.
+
+    Parameters
+    ----------
+    design : Design
+        The study.
+    front : workbench.pareto.Front
+        The front.
+    out : Path
+        Output folder (created if needed).
+    tag : str or None
+        The files' tag (default: the front's system).
+
+    Returns
+    -------
+    Path
+        The JSON path.
     """
     out = _prepare(out)
     tag = tag or front.system
@@ -138,7 +155,21 @@ def write_front(design: Design, front: Any, out: Path, tag: str | None = None) -
 def write_grid_check(design: Design, front: Any, check: Any, out: Path) -> Path:
     """Write a front's grid check: ``grid_check_<system>.json``, ``.csv`` and figure.
 
-    Returns the JSON path.
+    Parameters
+    ----------
+    design : Design
+        The study.
+    front : workbench.pareto.Front
+        The front checked.
+    check : workbench.verify.GridCheck
+        Its check against the grid of gains.
+    out : Path
+        Output folder (created if needed).
+
+    Returns
+    -------
+    Path
+        The JSON path.
     """
     out = _prepare(out)
     tag = front.system
@@ -155,14 +186,20 @@ def input_comparison(design: Design) -> exc.PsdComparison:
     For a measured record the "target" is the shaping filter fitted to the record's Welch
     PSD (the model the LQ curve is designed on), and the record is compared with it
     (Hann segments: the record is not periodic).
+
+    Parameters
+    ----------
+    design : Design
+        The study.
+
+    Returns
+    -------
+    workbench.excitation.PsdComparison
     """
     e = design.excitation
     acc = design.base_motion().acceleration
     if e.spectrum is not None:
         return exc.psd_comparison(acc, e.fs, e.spectrum)
-    from workbench.record_input import WELCH_SEGMENT
-    from workbench.shaping import design_shaping_filter
-
     sf = design_shaping_filter(design)
     f = np.linspace(0.0, e.fs / 2, 4001)[1:]
     fitted = exc.Spectrum.from_table(f, sf.psd(f), name="shaping filter fitted to the record")
@@ -173,7 +210,20 @@ def input_comparison(design: Design) -> exc.PsdComparison:
 def write_input_psd(design: Design, out: Path) -> tuple[float, float]:
     """Write ``input_psd.png`` and ``input_psd_bands.csv`` (the input's PSD in 1/3-octave
     bands against its target: the spectrum, or for a record the shaping filter fitted to
-    its Welch PSD); returns the band range holding 95 % of the power, Hz."""
+    its Welch PSD).
+
+    Parameters
+    ----------
+    design : Design
+        The study.
+    out : Path
+        Output folder (it must exist).
+
+    Returns
+    -------
+    tuple of float
+        The band range holding 95 % of the power, Hz.
+    """
     comp = input_comparison(design)
     title = design.name + (" (measured record)" if design.excitation.record else "")
     save_figure(
@@ -185,7 +235,17 @@ def write_input_psd(design: Design, out: Path) -> tuple[float, float]:
 
 
 def input_source(design: Design) -> str:
-    """One sentence on where the input comes from and what was done to it."""
+    """One sentence on where the input comes from and what was done to it.
+
+    Parameters
+    ----------
+    design : Design
+        The study.
+
+    Returns
+    -------
+    str
+    """
     e = design.excitation
     if e.record is None:
         return (
@@ -215,70 +275,20 @@ def input_source(design: Design) -> str:
 
 
 def input_band(comp: exc.PsdComparison) -> tuple[float, float]:
-    """Frequency range (Hz) of the bands that hold 95 % of the input power."""
-    sel = np.asarray(comp.in_95, dtype=bool)
-    return float(comp.lower[sel].min()), float(comp.upper[sel].max())
-
-
-def write_run_report(
-    design: Design,
-    passive: dict[str, Any],
-    fronts: dict[str, dict[str, Any]],
-    out: Path,
-    point: int | None = None,
-    lq: Any = None,
-) -> dict[str, Any]:
-    """Compare the systems and write ``report.md`` beside the tables and figures.
+    """Frequency range (Hz) of the bands that hold 95 % of the input power.
 
     Parameters
     ----------
-    design
-        The study.
-    passive
-        The passive summary.
-    fronts
-        Front JSON by system (as written by ``workbench pareto``).
-    out
-        Output folder.
-    point
-        Point of every front to compare (default: No. N, the softest).
-    lq
-        The LQ baseline, or ``None``.
+    comp : workbench.excitation.PsdComparison
+        The input's band levels (:func:`input_comparison`).
 
     Returns
     -------
-    dict
-        The comparison as JSON, with the report's path.
+    tuple of float
+        Lower and upper edge of those bands, Hz.
     """
-    from workbench.compare import compare, pick_point, write_comparison
-    from workbench.pareto import Front
-
-    order = ("semi-active", "active", "ideal")
-    objs = {s: Front.from_json(fronts[s]) for s in order if s in fronts}
-    passive_front = Front.from_json(fronts["passive"]) if "passive" in fronts else None
-    for fr in objs.values():  # a point not on a front is refused before the LQ baseline
-        pick_point(fr, point)
-    if lq is None:
-        from workbench.compare import lq_baseline
-
-        log.info("      LQ baseline (full-information state feedback, %s)", design.weighting)
-        lq = lq_baseline(design)
-    from workbench.lq_sampled import sampled_lq_curves
-
-    log.info("      sampled LQ and LQG baselines (the loop's rate, delay and force limit)")
-    try:
-        sampled = sampled_lq_curves(design, lq=lq)
-    except SolverError as err:
-        log.warning("      the sampled LQ baselines are left out: %s", err)
-        sampled = {}
-    comp = compare(
-        design, objs, point=point, lq=lq, passive_front=passive_front, lq_sampled=sampled
-    )
-    paths = write_comparison(design, comp, out)
-    text = design.travel_warning(passive) if "travel_max" in passive else None
-    warning = f"\n\n**Warning:** {text}." if text else ""
-    write_text(out / "report.md", _report_markdown(design, comp, paths, out, warning))
-    return comp.to_json() | {"report": str(out / "report.md")}
+    sel = np.asarray(comp.in_95, dtype=bool)
+    return float(comp.lower[sel].min()), float(comp.upper[sel].max())
 
 
 TABLE1_HEAD = (
@@ -290,7 +300,20 @@ TABLE1_HEAD = (
 
 
 def table1_rows(comp: Any, design: Design) -> str:
-    """Table 1's rows as markdown (:meth:`workbench.compare.Comparison.table1`)."""
+    """Table 1's rows as markdown (:meth:`workbench.compare.Comparison.table1`).
+
+    Parameters
+    ----------
+    comp : workbench.compare.Comparison
+        The comparison.
+    design : Design
+        Its study (the seat's parameters a row did not vary).
+
+    Returns
+    -------
+    str
+        One line per row, under :data:`TABLE1_HEAD`.
+    """
     cs0, ds0 = design.suspension.cs, design.suspension.ds
     lines = []
     for r in comp.table1():
@@ -311,63 +334,33 @@ def table1_rows(comp: Any, design: Design) -> str:
     return "\n".join(lines)
 
 
-def _report_markdown(
-    design: Design, comp: Any, paths: dict[str, Path], out: Path, warning: str = ""
-) -> str:
+def run_report_markdown(design: Design, comp: Any, out: Path, warning: str = "") -> str:
+    """The text of ``report.md`` of a run (:func:`workbench.compare.write_run_report`).
+
+    Parameters
+    ----------
+    design : Design
+        The study.
+    comp : workbench.compare.Comparison
+        Its comparison.
+    out : Path
+        The output folder (its stored idealisations, :func:`idealisations_section`).
+    warning : str
+        Text after the verdict (the travel warning), or empty.
+
+    Returns
+    -------
+    str
+        The markdown.
+    """
     e = design.excitation
-    p = design.parameters
     kind = design.suspension.travel_kind
-    body_rows = "\n".join(f"| {k} | {v:g} |" for k, v in p.items())
     rows = table1_rows(comp, design)
-    fronts = ""
-    for system, fr in comp.fronts.items():
-        fronts += f"\n### {system}\n\n![gains](pareto_gains_{system}.png)\n\n"
-        fronts += (
-            "| No. | TFE | travel, mm | rms travel, mm | k1, N/m | k2, N s/m "
-            "| TFE mean / p95 over fresh records | travel p95, mm | ζ_min | delay margin, ms "
-            "| gain margin |\n"
-        )
-        fronts += "|---|---|---|---|---|---|---|---|---|---|---|\n"
-        for pt in fr.points:
-            if pt.status != "optimal":
-                fronts += f"| {pt.point} | {pt.status} | | | | | | | | | |\n"
-                continue
-            spread = (
-                f"{pt.tfe_mean:.3f} / {pt.tfe_p95:.3f} | {pt.travel_p95 * 1e3:.2f}"
-                + (" (over the limit)" if pt.travel_p95_over_limit else "")
-                if math.isfinite(pt.tfe_p95)
-                else "– | –"
-            )
-            flag = " (dominated)" if pt.dominated else ""
-            fronts += (
-                f"| {pt.point}{flag} | {pt.tfe:.3f} | {pt.travel * 1e3:.2f} | "
-                f"{pt.travel_rms * 1e3:.2f} | {pt.k1:.0f} | {pt.k2:.0f} | {spread} | "
-                f"{_num(pt.damping_min, 3)} | {_ms(pt.delay_margin)} | "
-                f"{_gain(pt.gain_margin)} |\n"
-            )
-    lq = ""
-    if comp.lq:
-        lq = (
-            "\nThe LQ curve is full-information state feedback (it feeds back the shaping "
-            "filter's states) on E[a_w²] + ρ E[s²] + r E[u²], evaluated in the time domain "
-            "on white noise through the shaping filter (docs/science.md §6).\n"
-        )
-    if comp.lq_sampled:
-        lq += lq_sampled_section(comp, design)
-    lq += "\n![fronts at equal rms travel](fronts_rms.png)\n"
+    fronts = front_tables(comp)
+    lq = _lq_text(comp, design)
     verdict = _verdict(comp, design)
     loop = loop_section(design)
     ideal = idealisations_section(out, design) + constant_section(comp)
-    elements = "\n".join(
-        f"| {name} | {spec.element.__class__.__name__} | `{spec.source or 'built in'}` |"
-        for name, spec in design.systems.items()
-    )
-    refit = (
-        "\nThe fitted elements were identified afresh from the measured data for this run "
-        f"(`workbench run --refit`): `{design.element_dir}`.\n"
-        if design.element_dir is not None
-        else ""
-    )
     return f"""# {design.name}
 
 {design.description}
@@ -411,7 +404,79 @@ transient; every number is from the exact model (exact control-element rules) on
 
 ## Model
 
-| parameter | value (SI) |
+{_model_text(design)}"""
+
+
+def front_tables(comp: Any) -> str:
+    """Each front's gains figure and the table of its points, as markdown.
+
+    Parameters
+    ----------
+    comp : workbench.compare.Comparison
+        The comparison (its fronts).
+
+    Returns
+    -------
+    str
+        One ``###`` section per front.
+    """
+    fronts = ""
+    for system, fr in comp.fronts.items():
+        fronts += f"\n### {system}\n\n![gains](pareto_gains_{system}.png)\n\n"
+        fronts += (
+            "| No. | TFE | travel, mm | rms travel, mm | k1, N/m | k2, N s/m "
+            "| TFE mean / p95 over fresh records | travel p95, mm | ζ_min | delay margin, ms "
+            "| gain margin |\n"
+        )
+        fronts += "|---|---|---|---|---|---|---|---|---|---|---|\n"
+        for pt in fr.points:
+            if pt.status != "optimal":
+                fronts += f"| {pt.point} | {pt.status} | | | | | | | | | |\n"
+                continue
+            spread = (
+                f"{pt.tfe_mean:.3f} / {pt.tfe_p95:.3f} | {pt.travel_p95 * 1e3:.2f}"
+                + (" (over the limit)" if pt.travel_p95_over_limit else "")
+                if math.isfinite(pt.tfe_p95)
+                else "– | –"
+            )
+            flag = " (dominated)" if pt.dominated else ""
+            fronts += (
+                f"| {pt.point}{flag} | {pt.tfe:.3f} | {pt.travel * 1e3:.2f} | "
+                f"{pt.travel_rms * 1e3:.2f} | {pt.k1:.0f} | {pt.k2:.0f} | {spread} | "
+                f"{_num(pt.damping_min, 3)} | {_ms(pt.delay_margin)} | "
+                f"{_gain(pt.gain_margin)} |\n"
+            )
+    return fronts
+
+
+def _lq_text(comp: Any, design: Design) -> str:
+    """The LQ baselines' paragraph, their table and the figure at equal rms travel."""
+    lq = ""
+    if comp.lq:
+        lq = (
+            "\nThe LQ curve is full-information state feedback (it feeds back the shaping "
+            "filter's states) on E[a_w²] + ρ E[s²] + r E[u²], evaluated in the time domain "
+            "on white noise through the shaping filter (docs/science.md §6).\n"
+        )
+    if comp.lq_sampled:
+        lq += lq_sampled_section(comp, design)
+    return lq + "\n![fronts at equal rms travel](fronts_rms.png)\n"
+
+
+def _model_text(design: Design) -> str:
+    """The model's tables: the body's parameters and each system's control element."""
+    body_rows = "\n".join(f"| {k} | {v:g} |" for k, v in design.parameters.items())
+    elements = "\n".join(
+        f"| {name} | {spec.element.__class__.__name__} | `{spec.source or 'built in'}` |"
+        for name, spec in design.systems.items()
+    )
+    refit = (
+        "\nThe fitted elements were identified afresh from the measured data for this run "
+        f"(`workbench run --refit`): `{design.element_dir}`.\n"
+        if design.element_dir is not None
+        else ""
+    )
+    return f"""| parameter | value (SI) |
 |---|---|
 {body_rows}
 | travel limit | {design.suspension.travel_limit:g} |
@@ -423,9 +488,20 @@ transient; every number is from the exact model (exact control-element rules) on
 
 
 def lq_sampled_section(comp: Any, design: Design) -> str:
-    """The sampled LQ baselines (:mod:`workbench.lq_sampled`) as markdown."""
-    from workbench.lq_sampled import LABELS
+    """The sampled LQ baselines (:mod:`workbench.lq_sampled`) as markdown.
 
+    Parameters
+    ----------
+    comp : workbench.compare.Comparison
+        The comparison (its ``lq_sampled``).
+    design : Design
+        Its study (the loop's timing).
+
+    Returns
+    -------
+    str
+        The table, or empty when no baseline has points.
+    """
     kinds = [k for k, v in comp.lq_sampled.items() if v]
     if not kinds:
         return ""
@@ -459,8 +535,6 @@ def _input_text(design: Design) -> str:
     e = design.excitation
     if e.record is None:
         return f"Spectrum `{e.spectrum_source}`; the figure: target against generated."
-    from workbench.record_input import WELCH_SEGMENT
-
     return (
         f"Input: {input_source(design)}. The figure: the record's PSD (Welch, Hann segments of "
         f"{WELCH_SEGMENT:g} s, 50 % overlap) against the shaping filter fitted to it (the "
@@ -473,8 +547,6 @@ def _num(value: float, digits: int) -> str:
 
 
 def _ms(value: float) -> str:
-    from workbench.stability import DELAY_SEARCH_MAX
-
     if value is None or not math.isfinite(value):
         return "–"
     if value >= DELAY_SEARCH_MAX:
@@ -483,15 +555,23 @@ def _ms(value: float) -> str:
 
 
 def _gain(value: float) -> str:
-    from workbench.stability import GAIN_SEARCH_MAX
-
     if value is None or not math.isfinite(value):
         return "–"
     return f"≥ {GAIN_SEARCH_MAX:g}" if value >= GAIN_SEARCH_MAX else f"{value:.3g}"
 
 
 def loop_section(design: Design) -> str:
-    """What the loop assumes, as markdown: timing, sensors and the margin rule."""
+    """What the loop assumes, as markdown: timing, sensors and the margin rule.
+
+    Parameters
+    ----------
+    design : Design
+        The study (its ``[loop]`` and its systems' sensors and rules).
+
+    Returns
+    -------
+    str
+    """
     t = design.timing
     m, frac = t.plant_delay
     lines = [
@@ -528,7 +608,18 @@ def loop_section(design: Design) -> str:
 
 
 def constant_section(comp: Any) -> str:
-    """The elements with no controller (the constant-input lines), as markdown."""
+    """The elements with no controller (the constant-input lines), as markdown.
+
+    Parameters
+    ----------
+    comp : workbench.compare.Comparison
+        The comparison (its ``constant`` lines and rows).
+
+    Returns
+    -------
+    str
+        One ``###`` section per line, or empty.
+    """
     text = ""
     for system, pts in comp.constant.items():
         row = comp.rows.get(system)
@@ -564,9 +655,20 @@ def constant_section(comp: Any) -> str:
 
 def idealisations_section(out: Path, design: Design) -> str:
     """The fronts with each idealisation put back (stored by ``workbench pareto
-    --idealisations`` for this design), as markdown; empty when there are none."""
-    from workbench.idealisations import stored_variants
+    --idealisations`` for this design), as markdown.
 
+    Parameters
+    ----------
+    out : Path
+        The output folder the idealisations were written to.
+    design : Design
+        The study (only idealisations of the same digest count).
+
+    Returns
+    -------
+    str
+        One ``###`` section per system, or empty when there are none.
+    """
     text = ""
     for system, found in stored_variants(out, design).items():
         text += (

@@ -329,8 +329,8 @@ def _pareto(args: argparse.Namespace, design: Any, out: Path, write_front: Any) 
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    from workbench.compare import write_run_report
     from workbench.pipeline import stored_or_traced_fronts
-    from workbench.report import write_run_report
     from workbench.studies import load_design
 
     design = load_design(args.design)

@@ -240,7 +240,7 @@ def test_json_text_of_files_and_stdout_is_the_one_conversion(tmp_path, capsys):
     """``--json`` and the written files share jsonsafe: NaN/inf as null, NumPy and paths plain."""
     import numpy as np
 
-    from workbench.cli import _print_json
+    from workbench.cli import print_json
     from workbench.report import write_json
 
     obj = {
@@ -252,7 +252,7 @@ def test_json_text_of_files_and_stdout_is_the_one_conversion(tmp_path, capsys):
         "out": tmp_path,
     }
     expected = {"tfe": 0.5, "bad": None, "inf": None, "n": 3, "k": [1.0, 2.0], "out": str(tmp_path)}
-    _print_json(obj)
+    print_json(obj)
     out, _ = capsys.readouterr()
     assert json.loads(out) == expected
     write_json(tmp_path / "x.json", obj)

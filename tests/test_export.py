@@ -27,6 +27,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
+from workbench.cli import export as export_command
 from workbench.closed_loop import ClosedLoop
 from workbench.controller import ControlStrategy, VelocitySensor
 from workbench.errors import InputError, WorkbenchError
@@ -34,7 +35,6 @@ from workbench.export import (
     MAX_OBSERVER_SUBSTEPS,
     CompiledController,
     DigitalController,
-    add_export_command,
     digital_controller,
     element_rate,
     export_controller,
@@ -349,7 +349,7 @@ def test_an_observer_needing_too_many_substeps_is_refused(semi):
 def _cli(argv: list[str]) -> int:
     """``workbench export`` as cli.main runs a subcommand (errors → their exit code)."""
     parser = argparse.ArgumentParser(prog="workbench")
-    add_export_command(parser.add_subparsers(dest="command", required=True))
+    export_command.add_parser(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
@@ -481,5 +481,5 @@ def test_workbench_cli_registers_export():
     parser = cli.build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     if "export" not in sub.choices:
-        pytest.skip("cli.py does not call workbench.export.add_export_command yet")
+        pytest.skip("workbench.cli does not register workbench.cli.export yet")
     assert sub.choices["export"].get_default("func").__name__ == "cmd_export"

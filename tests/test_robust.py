@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 
 from workbench.body import seated_x_3dof
+from workbench.cli.pareto import add_robust_arguments
 from workbench.closed_loop import ClosedLoop
 from workbench.errors import InputError
 from workbench.evaluation import MARGIN_TOL
 from workbench.plant import symbolic_plant
 from workbench.robust import (
     RobustProblem,
-    add_robust_arguments,
     parse_robust,
     scenario_designs,
 )

@@ -107,9 +107,9 @@ def test_the_key_follows_the_contents_of_the_files_a_design_names(tmp_path):
 def test_a_mass_variation_is_the_presets_own_scaling(tmp_path):
     """m1 and the suspension stay, m2, m3 and the body's c, d scale with M (docs/science.md §1)."""
     job = load_sweep(_sweep_file(tmp_path, "small", SMALL)).jobs()[0]
-    from workbench.sweep import _load_varied
+    from workbench.sweep import load_varied
 
-    design = _load_varied(job.spec(), tmp_path)
+    design = load_varied(job.spec(), tmp_path)
     p = design.parameters
     r = 55.0 / 90.0
     assert p["m1"] == 30.0 and p["cs"] == 15000.0 and p["ds"] == 1000.0
@@ -325,9 +325,9 @@ def test_run_job_reports_a_broken_spec_as_a_failure_not_an_exception(tmp_path):
 
 
 def test_what_a_worker_prints_during_a_job_goes_to_its_log(tmp_path, capfd):
-    from workbench.sweep import _captured_output
+    from workbench.sweep import captured_output
 
-    with _captured_output(tmp_path) as captured:
+    with captured_output(tmp_path) as captured:
         os.write(2, b"CasADi - WARNING(NaN detected)\n")  # as C++ code writes it
         os.write(1, b"on stdout\n")
     assert captured["text"] == "CasADi - WARNING(NaN detected)\non stdout\n"

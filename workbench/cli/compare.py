@@ -1,0 +1,85 @@
+"""``workbench compare``: passive, semi-active, active and LQ side by side (Table 1)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from workbench.cli.common import log, output_lock, print_json
+from workbench.errors import InputError
+from workbench.pipeline import stored_or_traced_fronts
+from workbench.report import write_run_report
+from workbench.studies import load_design
+
+__all__ = ["add_parser", "cmd_compare"]
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    """Register ``workbench compare`` on the CLI's subparsers.
+
+    Parameters
+    ----------
+    sub
+        What ``ArgumentParser.add_subparsers`` returned.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``compare`` subparser.
+    """
+    p = sub.add_parser("compare", help="passive, semi-active, active and LQ side by side")
+    p.add_argument("design", help="design study (TOML)")
+    p.add_argument("--point", type=int, help="front point to compare (default: the softest)")
+    p.add_argument("--out", help="output folder (default: results/<design>/)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument(
+        "--refresh", action="store_true", help="trace the fronts again even where stored ones exist"
+    )
+    p.set_defaults(func=cmd_compare)
+    return p
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``workbench compare DESIGN``: the stored (or traced) fronts against the passive seat.
+
+    Parameters
+    ----------
+    args
+        The parsed ``compare`` arguments.
+
+    Returns
+    -------
+    int
+        0.
+    """
+    design = load_design(args.design)
+    out = Path(args.out) if args.out else Path("results") / design.name
+    if args.point is not None:  # refused before any front is traced
+        counts = {s: spec.settings.points for s, spec in design.systems.items()}
+        if args.point < 1 or any(args.point > n for n in counts.values()):
+            raise InputError(
+                f"--point {args.point}: the fronts have points 1..{min(counts.values())} "
+                f"({', '.join(f'{s} {n}' for s, n in counts.items())})"
+            )
+    with output_lock(out):
+        passive = design.simulate("passive").summary(design.suspension.travel_kind)
+        warning = design.travel_warning(passive)
+        if warning:
+            log.warning("warning: %s", warning)
+        fronts = stored_or_traced_fronts(design, out, refresh=args.refresh)
+        result = write_run_report(design, passive, fronts, out, point=args.point)
+    log.info("report: %s", result["report"])
+    if args.json:
+        print_json({k: v for k, v in result.items() if k != "report"})
+    else:
+        print(f"{design.name}: Table 1 (travel {design.suspension.travel_kind} |q1 - qs|)")
+        for name, r in result["systems"].items():
+            at = (
+                f"  point {r['point']}, k1 {r['k1']:.0f} N/m, k2 {r['k2']:.0f} N s/m"
+                if ("point" in r)
+                else ""
+            )
+            print(f"  {name:<12} TFE {r['tfe']:.3f}  travel {r['travel'] * 1e3:6.2f} mm{at}")
+        print(f"report: {result['report']}")
+    return 0

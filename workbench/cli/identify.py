@@ -1,0 +1,129 @@
+"""``workbench identify``: fit a control element (or a body) to measured data."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from workbench.cli.common import REPO, log, output_lock, print_json
+from workbench.errors import InputError
+from workbench.identify import identify_study, install_fit
+from workbench.identify.apparent_mass import ApparentMassResult, install_body
+from workbench.outputs import safe_stem
+
+__all__ = ["add_parser", "cmd_identify"]
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    """Register ``workbench identify`` on the CLI's subparsers.
+
+    Parameters
+    ----------
+    sub
+        What ``ArgumentParser.add_subparsers`` returned.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``identify`` subparser.
+    """
+    p = sub.add_parser("identify", help="fit a control element to measured data")
+    p.add_argument("study", help="identification study (TOML)")
+    p.add_argument("--data-root", help="folder of the measured files (overrides the study's)")
+    p.add_argument("--out", help="output folder (default: results/<study>/)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument(
+        "--install",
+        action="store_true",
+        help="also copy the fitted parameters into data/actuators/ (a body fit: "
+        "data/bodies/), where designs read them",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="with --install: replace an installed fit of the same name that differs",
+    )
+    p.set_defaults(func=cmd_identify)
+    return p
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    """``workbench identify STUDY``: fit, write, and with ``--install`` install the fit.
+
+    Parameters
+    ----------
+    args
+        The parsed ``identify`` arguments.
+
+    Returns
+    -------
+    int
+        0; 1 when the fit did not converge (the partial result is written).
+    """
+    study = Path(args.study)
+    if args.force and not args.install:
+        raise InputError("--force goes with --install (it replaces an installed fit)")
+    if args.install:  # a link where the fit would go is refused before the fit, not after
+        for folder in ("actuators", "bodies"):
+            target = REPO / "data" / folder / f"{study.stem}.json"
+            if target.is_symlink():
+                raise InputError(
+                    f"{target} is a symbolic link: --install never writes through one; "
+                    "remove the link first"
+                )
+    out = Path(args.out) if args.out else Path("results") / safe_stem(study.stem)
+    data_root = Path(args.data_root) if args.data_root else None
+    with output_lock(out):
+        return _identify(args, study, out, data_root)
+
+
+def _identify(args: argparse.Namespace, study: Path, out: Path, data_root: Path | None) -> int:
+    """The fit and its output, under the output folder's lock."""
+    result = identify_study(study, data_root=data_root, out=out, progress=log.info)
+    log.info("wrote the fit to %s", out)
+    if isinstance(result, ApparentMassResult):
+        return _identify_body(args, study, out, result)
+    if args.install:
+        if not result.converged:
+            raise InputError("--install refused: the fit did not converge", str(study))
+        target = install_fit(result, REPO / "data" / "actuators", force=args.force)
+        log.info("installed the fit as %s (the designs now use it)", target)
+    if args.json:
+        print_json(result.to_json())
+    else:
+        js = result.to_json()
+        print(f"{study.stem}: model {js['model']}, status {js['status']}")
+        if js.get("kind") == "model_choice":  # one line per candidate
+            print(f"  chosen ({js['criterion']}): {js['chosen']}")
+            for line in result.summary_lines():
+                print(line)
+        else:
+            for rec in js["records"]:
+                print(f"  {rec['file']:<28} {rec['role']:<9} NRMSE {rec['nrmse']:.4f}")
+        print(f"results: {out}")
+    if not result.converged:
+        log.error("the fit did not converge (status %s); partial result written", result.status)
+        return 1
+    return 0
+
+
+def _identify_body(args: argparse.Namespace, study: Path, out: Path, result: Any) -> int:
+    """The end of ``identify`` for a body fitted to an apparent-mass curve."""
+    if args.install:  # install_body refuses a fit that did not converge or is undetermined
+        target = install_body(result, REPO / "data" / "bodies", force=args.force)
+        log.info("installed the body as %s (a design names it in [body] preset_file)", target)
+    if args.json:
+        print_json(result.to_json())
+    else:
+        st = result.study
+        print(f"{study.stem}: body {st.body_source} fitted to {st.curve}, status {result.status}")
+        for p in result.parameters:
+            if p.free:
+                print(f"  {p.name:<4} {p.value:>12.5g} +- {p.standard_error:<10.3g} {p.unit}")
+        print(f"  NRMSE magnitude {result.nrmse_magnitude:.4f}, phase {result.nrmse_phase:.4f}")
+        print(f"results: {out}")
+    if not result.converged:
+        log.error("the fit did not converge (status %s); partial result written", result.status)
+        return 1
+    return 0

@@ -24,8 +24,9 @@ the stroke velocity (damper); otherwise the input goes to its minimum.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -217,6 +218,62 @@ class ControlElement(ABC):
                 )
             merged.update(values)
         return np.array([float(merged[n]) for n in self.parameter_names])
+
+    # -- fitting hooks (record-based identification, workbench.identify.records) -------
+    def rescale_start(self, values: np.ndarray, given: set[str]) -> None:
+        """Adjust a fit's start vector in place where one start value implies others.
+
+        The default does nothing; the Bouc–Wen damper rescales β, γ for an exponent n
+        other than the nominal one.
+
+        Parameters
+        ----------
+        values
+            Full start vector (SI), in :attr:`parameters` order.
+        given
+            Names whose start (or fixed value) the study gives; these stay as given.
+        """
+        return None
+
+    def convex_start(
+        self,
+        p: np.ndarray,
+        free: set[str],
+        records: Sequence[Any],
+        masks: Sequence[np.ndarray],
+        substeps: Sequence[int],
+        weights: Sequence[float],
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> np.ndarray | None:
+        """Convex initial guess of a record fit, or None when the model has none.
+
+        The default has none; the MR dampers form one by bounded least squares.
+
+        Parameters
+        ----------
+        p
+            Full parameter vector (SI) to start from.
+        free
+            Names of the free parameters (the others keep their values in ``p``).
+        records
+            Fit records (``t`` in s, ``x`` in m, ``v`` in m/s, ``force`` in N,
+            constant ``current``).
+        masks
+            Evaluated samples of each record (boolean arrays).
+        substeps
+            RK4 sub-steps per sample of each record.
+        weights
+            Weight of each record's residual, 1/‖F − mean F‖₂ (1/N).
+        lower, upper
+            Full-vector bounds (SI).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            Full parameter vector, or None.
+        """
+        return None
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper input limits as vectors."""

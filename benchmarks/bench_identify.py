@@ -36,16 +36,16 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
 from workbench.identify.records import (
-    _mask,
-    _Problem,
-    _setup,
+    FitProblem,
     convex_start,
     fit_records,
     load_records,
     load_study,
     make_element,
     nrmse,
+    record_mask,
     record_substeps,
+    setup_fit,
     simulate_force,
 )
 
@@ -145,8 +145,8 @@ def main(argv: list[str] | None = None) -> int:
 
     # shared problem definition for the baselines: same free parameters, start, bounds
     element = make_element(study.model, opts.model_options)
-    setup = _setup(element, study.model, opts, str(study.path))
-    masks = [_mask(r, opts.warmup) for r in records]
+    setup = setup_fit(element, study.model, opts, str(study.path))
+    masks = [record_mask(r, opts.warmup) for r in records]
     norms = [
         np.linalg.norm(r.force[m] - r.force[m].mean()) for r, m in zip(records, masks, strict=True)
     ]
@@ -174,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         )
 
     # 3. finite differences over the workbench's own simulation (residual function only)
-    problem = _Problem(setup, list(records), masks, sub, opts, 2)
+    problem = FitProblem(setup, list(records), masks, sub, opts, 2)
     t0 = time.perf_counter()
     fd = least_squares(
         lambda th: np.array(problem.residual(th)).ravel(),

@@ -9,10 +9,12 @@ import os
 import platform
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from workbench.actuators.base import ControlElement
 from workbench.actuators.mr_damper import (
     BoucWenDamper,
     frequency_response,
@@ -29,6 +31,7 @@ from workbench.identify.records.data import (
 )
 from workbench.identify.records.problem import (
     FitProblem,
+    FitSetup,
     gauss_newton_covariance,
     setup_fit,
 )
@@ -41,10 +44,9 @@ from workbench.identify.records.simulation import (
     record_substeps,
     simulate_force,
 )
-from workbench.identify.records.starts import (
-    convex_start,
-)
+from workbench.identify.records.starts import draw_starts, screen_starts
 from workbench.identify.records.study import (
+    FitOptions,
     RecordStudy,
     load_study,
     make_element,
@@ -106,23 +108,9 @@ def fit_records(
     opts = study.options
     recs = tuple(records) if records is not None else load_records(study)
     element = make_element(study.model, opts.model_options, src)
-    driven = any(_input_varies(r) for r in recs if r.role == "fit")
-    setup = setup_fit(element, study.model, opts, src, driven)
-    masks = [record_mask(r, opts.warmup, src) for r in recs]
-    threads = opts.threads or os.cpu_count() or 1
-    fit_idx = [k for k, r in enumerate(recs) if r.role == "fit"]
+    setup, masks, threads, fit_idx, substeps_all = _prepare(study, recs, element)
     fit_recs = [recs[k] for k in fit_idx]
     fit_masks = [masks[k] for k in fit_idx]
-    n_fit = int(sum(np.count_nonzero(m) for m in fit_masks))
-    if n_fit <= len(setup.free):
-        # as many parameters as samples: any fit is exact and its standard errors are 0
-        raise InputError(
-            f"the fit records have {n_fit} evaluated samples (warm-up {opts.warmup:g} s left "
-            f"out) for {len(setup.free)} free parameters; expected more samples than "
-            "free parameters (longer records, a shorter warm-up, or fewer free parameters)",
-            src,
-        )
-    substeps_all = [record_substeps(element, r, opts, setup.fixed_values) for r in recs]
     fit_sub = [substeps_all[k] for k in fit_idx]
     say(
         f"{study.name}: {study.model}, {len(fit_recs)} fit and {len(recs) - len(fit_recs)} "
@@ -130,220 +118,26 @@ def fit_records(
     )
     other_currents = [i for r in recs if r.role != "fit" for i in record_currents(r)]
     problem = FitProblem(setup, fit_recs, fit_masks, fit_sub, opts, threads, other_currents)
-    # starts
-    starts: list[tuple[str, np.ndarray]] = []
-    full_lo = setup.fixed_values.copy()
-    full_hi = setup.fixed_values.copy()
-    full_lo[setup.free], full_hi[setup.free] = setup.lower, setup.upper
-    free_names = [setup.names[k] for k in setup.free]
-    guess = None
-    if any(r.u is not None for r in fit_recs):
-        # the convex start groups samples by their constant current (P(i), Q(i) per
-        # current); a time-varying, lagged current forms no such groups
-        say("convex start skipped: the input varies along the records")
-    else:
-        try:
-            guess = convex_start(
-                element,
-                setup.fixed_values,
-                free_names,
-                fit_recs,
-                fit_masks,
-                fit_sub,
-                (full_lo, full_hi),
-            )
-        except (ValueError, np.linalg.LinAlgError) as exc:  # a start, not the answer
-            say(f"convex start failed: {exc}")
-    if guess is not None:
-        starts.append(("convex", guess))
-    starts.append(("nominal", setup.fixed_values.copy()))
-    base_theta = [setup.theta_of(p) for _, p in starts]
-    base_obj = [problem.objective(th) for th in base_theta]
-    if not np.all(np.isfinite(base_obj)) and np.any(np.isfinite(base_obj)):
-        # a start whose simulation is not finite (e.g. a convex guess outside what the
-        # sub-steps resolve) cannot start Ipopt: drop it
-        for (origin, _), f in zip(starts, base_obj, strict=True):
-            if not np.isfinite(f):
-                say(f"start {origin} dropped: its objective is not finite")
-        keep = [k for k, f in enumerate(base_obj) if np.isfinite(f)]
-        starts = [starts[k] for k in keep]
-        base_theta = [base_theta[k] for k in keep]
-        base_obj = [base_obj[k] for k in keep]
-    base = (
-        base_theta[int(np.nanargmin(base_obj))] if np.any(np.isfinite(base_obj)) else base_theta[-1]
-    )
-    rng = np.random.default_rng(opts.seed)
-    lo_th, hi_th = setup.lower / setup.scale, setup.upper / setup.scale
-    tries = 0
-    while len(starts) < max(opts.starts, 1) and tries < 100 * max(opts.starts, 1):
-        # log-normal around the better base; draws that break a constraint (a law
-        # negative, the hysteresis too stiff for the sub-steps) are drawn again
-        tries += 1
-        xi = rng.standard_normal(base.size)
-        big = np.abs(base) > 0.05
-        th = np.where(
-            big, base * np.exp(opts.start_spread * xi), base + 0.1 * opts.start_spread * xi
-        )
-        th = np.clip(th, lo_th + 1e-6 * (hi_th - lo_th), hi_th - 1e-6 * (hi_th - lo_th))
-        gval = np.array(problem.constraint(th)).ravel()
-        if np.all(gval >= problem.lbg) and np.all(gval <= problem.ubg):
-            starts.append((f"random {len(starts)}", setup.p_of(th)))
-    starts = starts[: max(opts.starts, 1)]
-    # screening
-    screen = opts.screen_iter if len(starts) > 1 else 0
-    summaries = []
-    best: tuple[float, np.ndarray, str, int] | None = None
-    lbx = setup.lower / setup.scale
-    ubx = setup.upper / setup.scale
-    if screen > 0:
-        solver = problem.solver(screen, opts.tol)
-        for k, (origin, p0) in enumerate(starts):
-            th0 = np.clip(setup.theta_of(p0), lbx, ubx)
-            f0 = problem.objective(th0)
-            sol = solver(x0=th0, lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
-            st = solver.stats()
-            # the objective at the returned point (a failed run may report a stale f)
-            fk = problem.objective(np.array(sol["x"]).ravel())
-            summaries.append(
-                {
-                    "start": k,
-                    "origin": origin,
-                    "objective_initial": f0,
-                    "objective_screened": fk,
-                    "status": st["return_status"],
-                }
-            )
-            say(
-                f"start {k + 1}/{len(starts)} ({origin}): objective {f0:.5f} -> {fk:.5f} "
-                f"after {st['iter_count']} iterations"
-            )
-            theta_k = np.array(sol["x"]).ravel()
-            if np.isfinite(fk) and (best is None or fk < best[0]):
-                best = (fk, theta_k, origin, k)
-    if best is None:
-        origin, p0 = starts[0]
-        th0 = np.clip(setup.theta_of(p0), lbx, ubx)
-        f0 = problem.objective(th0)
-        best = (f0 if np.isfinite(f0) else np.inf, th0, origin, 0)
-        if not summaries:
-            summaries.append(
-                {
-                    "start": 0,
-                    "origin": origin,
-                    "objective_initial": f0,
-                    "objective_screened": None,
-                    "status": "not screened",
-                }
-            )
+    starts = draw_starts(problem, setup, element, fit_recs, fit_masks, fit_sub, opts, say)
+    best, summaries = screen_starts(problem, setup, starts, opts, say)
     say(f"continuing from start {best[3] + 1} ({best[2]})")
-    solver = problem.solver(opts.max_iter, opts.tol)
-    sol = solver(x0=best[1], lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
-    stats = solver.stats()
+    theta, objective, kept, stats = _final_run(problem, setup, best, opts)
     status = str(stats["return_status"])
     converged = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-    theta = np.array(sol["x"]).ravel()
-    objective = problem.objective(theta)
-    kept = "final Ipopt iterate"
-    if not objective <= best[0] and np.isfinite(best[0]):
-        # Ipopt may end (e.g. at its iteration limit) worse than where it started: keep
-        # the best point seen; the status still says how the final run ended
-        theta, objective, kept = best[1], best[0], f"screened point of start {best[3] + 1}"
     p_fit = setup.p_of(theta)
     say(f"Ipopt: {status} after {stats['iter_count']} iterations, objective {objective:.6f}")
-    # uncertainty: the Gauss–Newton covariance with one residual variance per record
-    r, jac = problem.cache.residuals(theta)
-    names = setup.names
-    se: dict[str, float | None] = {n: None for n in names}
-    if np.all(np.isfinite(r)) and np.all(np.isfinite(jac)):
-        cov = gauss_newton_covariance(r, jac, [int(m.sum()) for m in fit_masks])
-        se_theta = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-        for k, idx in enumerate(setup.free):
-            se[names[idx]] = float(se_theta[k] * setup.scale[k])
-    else:
-        say("no standard errors: the residuals or their Jacobian are not finite")
-    # evaluation on every record, and the published reference by the same code
-    fixed = setup.fixed
-    f_model = simulate_force(element, p_fit, recs, substeps_all, threads, fixed)
-    f_half = simulate_force(element, p_fit, recs, [2 * m for m in substeps_all], threads, fixed)
-    ref = _reference_element(study)
-    f_ref: list[np.ndarray | None] = [None] * len(recs)
-    f_ref_same: list[np.ndarray | None] = [None] * len(recs)
-    ref_info = None
-    if ref is not None:
-        ref_el, ref_p = ref
-        ref_sub = [record_substeps(ref_el, r, opts, ref_p) for r in recs]
-        f_ref_same = list(simulate_force(ref_el, ref_p, recs, ref_sub, threads))
-        as_given = [r if r.v_column is None else dataclasses.replace(r, v=r.v_column) for r in recs]
-        if any(a.v is not r.v for a, r in zip(as_given, recs, strict=True)):
-            ref_sub = [record_substeps(ref_el, r, opts, ref_p) for r in as_given]
-            f_ref = list(simulate_force(ref_el, ref_p, as_given, ref_sub, threads))
-        else:
-            f_ref = f_ref_same
-        ref_info = {
-            "name": "published UTFSM fit (docs/science.md §5), SI",
-            "model": ref_el.name,
-            "parameters": dict(zip(ref_el.parameter_names, map(float, ref_p), strict=True)),
-        }
-    fits, halving = [], 0.0
-    for k, rec in enumerate(recs):
-        m = masks[k]
-        e = nrmse(f_model[k][m], rec.force[m])
-        halving = max(halving, abs(e - nrmse(f_half[k][m], rec.force[m])))
-        e_ref = nrmse(f_ref[k][m], rec.force[m]) if f_ref[k] is not None else None
-        e_same = nrmse(f_ref_same[k][m], rec.force[m]) if f_ref_same[k] is not None else None
-        fits.append(
-            RecordFit(
-                rec.file,
-                rec.role,
-                rec.current,
-                e,
-                e_ref,
-                e_same,
-                int(m.sum()),
-                float(rec.t[-1] - rec.t[0]),
-                substeps_all[k],
-                rec.t,
-                rec.x,
-                rec.v,
-                rec.force,
-                f_model[k],
-                f_ref[k],
-                u=rec.u,
-                signals=rec.signals,
-            )
-        )
+    se = _standard_errors(problem, setup, theta, fit_masks, say)
+    fits, halving, ref_info = _evaluate(
+        study, element, p_fit, recs, masks, substeps_all, setup, threads
+    )
     try:
         fr = frequency_response(element, p_fit)
     except (RuntimeError, np.linalg.LinAlgError) as exc:
         say(f"frequency response failed: {exc}")
         fr = None
     elapsed = time.perf_counter() - t_start
-    scheme = (
-        "RK4 sub-steps per sample, stroke and velocity interpolated linearly"
-        if element.states
-        else "algebraic (no state)"
-    )
-    if any(r.u is not None for r in recs):
-        scheme += (
-            "; input u held over each sample (zero-order hold: u_k over [t_k, t_k+1)) and "
-            "fed through the element's driver dynamics"
-        )
-
-    def kappa_of(rec: MeasuredRecord) -> float | None:
-        vals = [_kappa_bound(element, i, opts, setup.fixed_values) for i in record_currents(rec)]
-        return max((v for v in vals if v is not None), default=None)
-
-    integrator = {
-        "scheme": scheme,
-        "substeps": {rec.file: m for rec, m in zip(recs, substeps_all, strict=True)},
-        "kappa_margin": opts.kappa_margin,
-        "kappa_bound_1_m": {rec.file: kappa_of(rec) for rec in recs},
-        "stability_factor": opts.stability_factor,
-        "max_substep_s": opts.max_substep,
-        "step_halving_max_change": halving,
-        "gauss_newton_evaluations": problem.cache.evaluations,
-        "result_from": kept,
-    }
+    integrator = _integrator_info(element, recs, substeps_all, opts, setup, halving, problem, kept)
+    names = setup.names
     result = IdentificationResult(
         study=study.name,
         study_path=str(study.path),
@@ -373,6 +167,189 @@ def fit_records(
         f"{_fmt(result.reference_mean_nrmse('validate'))} ({elapsed:.1f} s)"
     )
     return result
+
+
+def _prepare(
+    study: RecordStudy, recs: Sequence[MeasuredRecord], element: ControlElement
+) -> tuple[FitSetup, list[np.ndarray], int, list[int], list[int]]:
+    """Setup, evaluated samples, threads, indices of the fit records and sub-steps of
+    every record; refuses fit records with no more samples than free parameters."""
+    src = str(study.path)
+    opts = study.options
+    driven = any(_input_varies(r) for r in recs if r.role == "fit")
+    setup = setup_fit(element, study.model, opts, src, driven)
+    masks = [record_mask(r, opts.warmup, src) for r in recs]
+    threads = opts.threads or os.cpu_count() or 1
+    fit_idx = [k for k, r in enumerate(recs) if r.role == "fit"]
+    n_fit = int(sum(np.count_nonzero(masks[k]) for k in fit_idx))
+    if n_fit <= len(setup.free):
+        # as many parameters as samples: any fit is exact and its standard errors are 0
+        raise InputError(
+            f"the fit records have {n_fit} evaluated samples (warm-up {opts.warmup:g} s left "
+            f"out) for {len(setup.free)} free parameters; expected more samples than "
+            "free parameters (longer records, a shorter warm-up, or fewer free parameters)",
+            src,
+        )
+    substeps_all = [record_substeps(element, r, opts, setup.fixed_values) for r in recs]
+    return setup, masks, threads, fit_idx, substeps_all
+
+
+def _final_run(
+    problem: FitProblem,
+    setup: FitSetup,
+    best: tuple[float, np.ndarray, str, int],
+    opts: FitOptions,
+) -> tuple[np.ndarray, float, str, dict[str, Any]]:
+    """Ipopt to convergence from the best screened start; θ, objective, which point was
+    kept, and Ipopt's statistics."""
+    lbx = setup.lower / setup.scale
+    ubx = setup.upper / setup.scale
+    solver = problem.solver(opts.max_iter, opts.tol)
+    sol = solver(x0=best[1], lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
+    stats = solver.stats()
+    theta = np.array(sol["x"]).ravel()
+    objective = problem.objective(theta)
+    kept = "final Ipopt iterate"
+    if not objective <= best[0] and np.isfinite(best[0]):
+        # Ipopt may end (e.g. at its iteration limit) worse than where it started: keep
+        # the best point seen; the status still says how the final run ended
+        theta, objective, kept = best[1], best[0], f"screened point of start {best[3] + 1}"
+    return theta, objective, kept, stats
+
+
+def _standard_errors(
+    problem: FitProblem,
+    setup: FitSetup,
+    theta: np.ndarray,
+    fit_masks: Sequence[np.ndarray],
+    say: Callable[[str], None],
+) -> dict[str, float | None]:
+    """Standard errors (SI) from the Gauss–Newton covariance with one residual variance
+    per record; None for fixed parameters (all None when r or J is not finite)."""
+    r, jac = problem.cache.residuals(theta)
+    names = setup.names
+    se: dict[str, float | None] = {n: None for n in names}
+    if np.all(np.isfinite(r)) and np.all(np.isfinite(jac)):
+        cov = gauss_newton_covariance(r, jac, [int(m.sum()) for m in fit_masks])
+        se_theta = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        for k, idx in enumerate(setup.free):
+            se[names[idx]] = float(se_theta[k] * setup.scale[k])
+    else:
+        say("no standard errors: the residuals or their Jacobian are not finite")
+    return se
+
+
+def _reference_forces(
+    study: RecordStudy, recs: Sequence[MeasuredRecord], threads: int
+) -> tuple[list[np.ndarray | None], list[np.ndarray | None], dict[str, Any] | None]:
+    """The published fit along the records as given and on the model's own input."""
+    opts = study.options
+    ref = _reference_element(study)
+    f_ref: list[np.ndarray | None] = [None] * len(recs)
+    f_ref_same: list[np.ndarray | None] = [None] * len(recs)
+    if ref is None:
+        return f_ref, f_ref_same, None
+    ref_el, ref_p = ref
+    ref_sub = [record_substeps(ref_el, r, opts, ref_p) for r in recs]
+    f_ref_same = list(simulate_force(ref_el, ref_p, recs, ref_sub, threads))
+    as_given = [r if r.v_column is None else dataclasses.replace(r, v=r.v_column) for r in recs]
+    if any(a.v is not r.v for a, r in zip(as_given, recs, strict=True)):
+        ref_sub = [record_substeps(ref_el, r, opts, ref_p) for r in as_given]
+        f_ref = list(simulate_force(ref_el, ref_p, as_given, ref_sub, threads))
+    else:
+        f_ref = f_ref_same
+    ref_info = {
+        "name": "published UTFSM fit (docs/science.md §5), SI",
+        "model": ref_el.name,
+        "parameters": dict(zip(ref_el.parameter_names, map(float, ref_p), strict=True)),
+    }
+    return f_ref, f_ref_same, ref_info
+
+
+def _evaluate(
+    study: RecordStudy,
+    element: ControlElement,
+    p_fit: np.ndarray,
+    recs: Sequence[MeasuredRecord],
+    masks: Sequence[np.ndarray],
+    substeps_all: Sequence[int],
+    setup: FitSetup,
+    threads: int,
+) -> tuple[list[RecordFit], float, dict[str, Any] | None]:
+    """Evaluation on every record (and at doubled sub-steps), with the published
+    reference by the same code: the record fits, the step-halving change, the reference."""
+    fixed = setup.fixed
+    f_model = simulate_force(element, p_fit, recs, substeps_all, threads, fixed)
+    f_half = simulate_force(element, p_fit, recs, [2 * m for m in substeps_all], threads, fixed)
+    f_ref, f_ref_same, ref_info = _reference_forces(study, recs, threads)
+    fits, halving = [], 0.0
+    for k, rec in enumerate(recs):
+        m = masks[k]
+        e = nrmse(f_model[k][m], rec.force[m])
+        halving = max(halving, abs(e - nrmse(f_half[k][m], rec.force[m])))
+        e_ref = nrmse(f_ref[k][m], rec.force[m]) if f_ref[k] is not None else None
+        e_same = nrmse(f_ref_same[k][m], rec.force[m]) if f_ref_same[k] is not None else None
+        fits.append(
+            RecordFit(
+                rec.file,
+                rec.role,
+                rec.current,
+                e,
+                e_ref,
+                e_same,
+                int(m.sum()),
+                float(rec.t[-1] - rec.t[0]),
+                substeps_all[k],
+                rec.t,
+                rec.x,
+                rec.v,
+                rec.force,
+                f_model[k],
+                f_ref[k],
+                u=rec.u,
+                signals=rec.signals,
+            )
+        )
+    return fits, halving, ref_info
+
+
+def _integrator_info(
+    element: ControlElement,
+    recs: Sequence[MeasuredRecord],
+    substeps_all: Sequence[int],
+    opts: FitOptions,
+    setup: FitSetup,
+    halving: float,
+    problem: FitProblem,
+    kept: str,
+) -> dict[str, Any]:
+    """The result's ``integrator`` entry: scheme, sub-steps, κ bounds, step halving."""
+    scheme = (
+        "RK4 sub-steps per sample, stroke and velocity interpolated linearly"
+        if element.states
+        else "algebraic (no state)"
+    )
+    if any(r.u is not None for r in recs):
+        scheme += (
+            "; input u held over each sample (zero-order hold: u_k over [t_k, t_k+1)) and "
+            "fed through the element's driver dynamics"
+        )
+
+    def kappa_of(rec: MeasuredRecord) -> float | None:
+        vals = [_kappa_bound(element, i, opts, setup.fixed_values) for i in record_currents(rec)]
+        return max((v for v in vals if v is not None), default=None)
+
+    return {
+        "scheme": scheme,
+        "substeps": {rec.file: m for rec, m in zip(recs, substeps_all, strict=True)},
+        "kappa_margin": opts.kappa_margin,
+        "kappa_bound_1_m": {rec.file: kappa_of(rec) for rec in recs},
+        "stability_factor": opts.stability_factor,
+        "max_substep_s": opts.max_substep,
+        "step_halving_max_change": halving,
+        "gauss_newton_evaluations": problem.cache.evaluations,
+        "result_from": kept,
+    }
 
 
 def _fmt(v: float | None) -> str:

@@ -75,10 +75,9 @@ def convex_start_tanh(
     lo: np.ndarray,
     hi: np.ndarray,
 ) -> np.ndarray | None:
-    """Convex start of the algebraic (tanh) damper: for each β of a log grid (10–3000
-    s/m, or the fixed β) the law is linear in c_0, c_1, k, f0, alpha_0, alpha_1: bounded
-    least squares with ``c(i) ≥ 0`` and ``α(i) ≥ 0`` at both current limits; the best β
-    is kept.
+    """Convex start of the tanh damper: for each β of a log grid (10–3000 s/m, or the
+    fixed β) the law is linear in c_0, c_1, k, f0, alpha_0, alpha_1: bounded least
+    squares with ``c(i) ≥ 0``, ``α(i) ≥ 0`` at both current limits; the best β is kept.
 
     Parameters
     ----------
@@ -107,40 +106,12 @@ def convex_start_tanh(
     best, best_cost = None, np.inf
     i_max = element.current_max
     for beta in betas:
-        rows, rhs = [], []
-        for rec, mask, w in zip(records, masks, weights, strict=True):
-            x, v, i = rec.x[mask], rec.v[mask], rec.current
-            phi = np.tanh(beta * v + p[ix["delta"]] * x)
-            cols = {
-                "c_0": v,
-                "c_1": i * v,
-                "k": x,
-                "f0": np.ones_like(x),
-                "alpha_0": phi,
-                "alpha_1": i * phi,
-            }
-            b = rec.force[mask].copy()
-            for n in lin:
-                if n not in free:
-                    b -= p[ix[n]] * cols[n]
-            rows.append(w * np.column_stack([cols[n] for n in lin if n in free]))
-            rhs.append(w * b)
+        rows, rhs = _tanh_design(beta, p, ix, free, records, masks, weights, lin)
         use = [n for n in lin if n in free]
         if not use:
             return None
         a, b = np.vstack(rows), np.concatenate(rhs)
-        g_rows, h_vals = [], []
-        for law0, law1 in (("c_0", "c_1"), ("alpha_0", "alpha_1")):
-            for cur in (0.0, i_max):
-                row = np.zeros(len(use))
-                h = 0.0
-                for n, factor in ((law0, 1.0), (law1, cur)):
-                    if n in use:
-                        row[use.index(n)] = factor
-                    else:
-                        h -= factor * p[ix[n]]
-                g_rows.append(row)
-                h_vals.append(h)
+        g_rows, h_vals = _tanh_law_rows(use, p, ix, i_max)
         sol = bounded_lsq(
             a,
             b,
@@ -158,6 +129,57 @@ def convex_start_tanh(
             for n, val in zip(use, sol, strict=True):
                 best[ix[n]] = val
     return best
+
+
+def _tanh_design(
+    beta: float,
+    p: np.ndarray,
+    ix: dict[str, int],
+    free: set[str],
+    records: Sequence[Any],
+    masks: Sequence[np.ndarray],
+    weights: list[float],
+    lin: list[str],
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Weighted rows and right-hand sides of the tanh law, linear at a given β."""
+    rows, rhs = [], []
+    for rec, mask, w in zip(records, masks, weights, strict=True):
+        x, v, i = rec.x[mask], rec.v[mask], rec.current
+        phi = np.tanh(beta * v + p[ix["delta"]] * x)
+        cols = {
+            "c_0": v,
+            "c_1": i * v,
+            "k": x,
+            "f0": np.ones_like(x),
+            "alpha_0": phi,
+            "alpha_1": i * phi,
+        }
+        b = rec.force[mask].copy()
+        for n in lin:
+            if n not in free:
+                b -= p[ix[n]] * cols[n]
+        rows.append(w * np.column_stack([cols[n] for n in lin if n in free]))
+        rhs.append(w * b)
+    return rows, rhs
+
+
+def _tanh_law_rows(
+    use: list[str], p: np.ndarray, ix: dict[str, int], i_max: float
+) -> tuple[list[np.ndarray], list[float]]:
+    """Rows of ``c(i) ≥ 0`` and ``α(i) ≥ 0`` at 0 and ``i_max`` in the free parameters."""
+    g_rows, h_vals = [], []
+    for law0, law1 in (("c_0", "c_1"), ("alpha_0", "alpha_1")):
+        for cur in (0.0, i_max):
+            row = np.zeros(len(use))
+            h = 0.0
+            for n, factor in ((law0, 1.0), (law1, cur)):
+                if n in use:
+                    row[use.index(n)] = factor
+                else:
+                    h -= factor * p[ix[n]]
+            g_rows.append(row)
+            h_vals.append(h)
+    return g_rows, h_vals
 
 
 def _simulate_states(element: Any, p: np.ndarray, rec: Any, substeps: int) -> np.ndarray:

@@ -130,41 +130,12 @@ def load_record(study: RecordStudy, spec: RecordSpec) -> MeasuredRecord:
             f"{study.data_root})",
             str(study.path),
         )
-    u = None
-    info = None
     current = spec.current
     if spec.signals is not None:
-        channel = make_element(study.model, study.options.model_options, str(study.path)).inputs[0]
-        sig = read_signals(
-            path,
-            spec.signals,
-            channel.unit,
-            (channel.lower, channel.upper),
-            derive=study.velocity == "derived",
-        )
-        if spec.part is not None:
-            sig = split_signals(sig, spec.signals, str(path))[0 if spec.part == "fit" else 1]
-        t, x, force, v_column, u, info = sig.t, sig.x, sig.force, sig.v, sig.u, sig.info
-        v = v_column if study.velocity == "column" else sig.v_derived
-        assert v is not None  # load_study requires a v column or a velocity filter
-        if current is None:
-            assert u is not None  # load_study requires a current or a u column
-            current = float(np.mean(u))
+        t, x, v, force, v_column, u, info, current = _read_raw(study, spec, path)
     else:
-        data, lines = _parse_table(path, len(study.columns))
-        cols = {c: data[:, k] for k, c in enumerate(study.columns) if c not in _SKIP_COLUMNS}
-        t = cols["t"] * _UNITS["t"][study.units["t"]]
-        bad = np.nonzero(np.diff(t) <= 0)[0]
-        if bad.size:
-            k = bad[0] + 1
-            raise InputError(
-                f"line {lines[k]}: time {t[k]} s does not increase (previous {t[k - 1]} s)",
-                str(path),
-            )
-        x = cols["x"] * _UNITS["x"][study.units["x"]]
-        v_column = cols["v"] * _UNITS["v"][study.units["v"]] if "v" in cols else None
-        v = v_column if study.velocity == "column" else np.gradient(x, t)
-        force = cols["F"] * _UNITS["F"][study.units["F"]]
+        t, x, v, force, v_column = _read_plain(study, path)
+        u, info = None, None
     if np.ptp(x) <= 1e-9 or np.ptp(v) <= 1e-12:
         raise InputError(
             f"no excitation: the stroke is constant (peak-to-peak {np.ptp(x):.3g} m); "
@@ -177,6 +148,48 @@ def load_record(study: RecordStudy, spec: RecordSpec) -> MeasuredRecord:
     return MeasuredRecord(
         spec.label, spec.role, current, path, t, x, v, force, v_column, u, signals=info
     )
+
+
+def _read_raw(study: RecordStudy, spec: RecordSpec, path: Path) -> tuple[Any, ...]:
+    """A record on the raw-signal path: t, x, v, force, v column, u, info, current."""
+    assert spec.signals is not None
+    current = spec.current
+    channel = make_element(study.model, study.options.model_options, str(study.path)).inputs[0]
+    sig = read_signals(
+        path,
+        spec.signals,
+        channel.unit,
+        (channel.lower, channel.upper),
+        derive=study.velocity == "derived",
+    )
+    if spec.part is not None:
+        sig = split_signals(sig, spec.signals, str(path))[0 if spec.part == "fit" else 1]
+    t, x, force, v_column, u, info = sig.t, sig.x, sig.force, sig.v, sig.u, sig.info
+    v = v_column if study.velocity == "column" else sig.v_derived
+    assert v is not None  # load_study requires a v column or a velocity filter
+    if current is None:
+        assert u is not None  # load_study requires a current or a u column
+        current = float(np.mean(u))
+    return t, x, v, force, v_column, u, info, current
+
+
+def _read_plain(study: RecordStudy, path: Path) -> tuple[Any, ...]:
+    """A record on the plain path (columns, units): t, x, v, force, v column in SI."""
+    data, lines = _parse_table(path, len(study.columns))
+    cols = {c: data[:, k] for k, c in enumerate(study.columns) if c not in _SKIP_COLUMNS}
+    t = cols["t"] * _UNITS["t"][study.units["t"]]
+    bad = np.nonzero(np.diff(t) <= 0)[0]
+    if bad.size:
+        k = bad[0] + 1
+        raise InputError(
+            f"line {lines[k]}: time {t[k]} s does not increase (previous {t[k - 1]} s)",
+            str(path),
+        )
+    x = cols["x"] * _UNITS["x"][study.units["x"]]
+    v_column = cols["v"] * _UNITS["v"][study.units["v"]] if "v" in cols else None
+    v = v_column if study.velocity == "column" else np.gradient(x, t)
+    force = cols["F"] * _UNITS["F"][study.units["F"]]
+    return t, x, v, force, v_column
 
 
 def load_records(study: RecordStudy) -> tuple[MeasuredRecord, ...]:

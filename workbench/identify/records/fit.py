@@ -17,6 +17,7 @@ import numpy as np
 from workbench.actuators.base import ControlElement
 from workbench.actuators.mr_damper import (
     BoucWenDamper,
+    FrequencyResponse,
     frequency_response,
     published_utfsm_parameters,
 )
@@ -130,25 +131,12 @@ def fit_records(
     fits, halving, ref_info = _evaluate(
         study, element, p_fit, recs, masks, substeps_all, setup, threads
     )
-    try:
-        fr = frequency_response(element, p_fit)
-    except (RuntimeError, np.linalg.LinAlgError) as exc:
-        say(f"frequency response failed: {exc}")
-        fr = None
+    fr = _frequency_response(element, p_fit, say)
     elapsed = time.perf_counter() - t_start
     integrator = _integrator_info(element, recs, substeps_all, opts, setup, halving, problem, kept)
-    names = setup.names
     result = IdentificationResult(
-        study=study.name,
-        study_path=str(study.path),
-        model=study.model,
-        model_options=element.options(),  # type: ignore[attr-defined]
-        status=status,
-        converged=converged,
-        parameters=dict(zip(names, map(float, p_fit), strict=True)),
+        **_identity(study, element, setup, p_fit, status, converged),
         standard_errors=se,
-        units={q.name: q.unit for q in element.parameters},
-        fixed=tuple(n for k, n in enumerate(names) if k not in setup.free),
         records=tuple(fits),
         objective=objective,
         iterations=int(stats["iter_count"]),
@@ -167,6 +155,40 @@ def fit_records(
         f"{_fmt(result.reference_mean_nrmse('validate'))} ({elapsed:.1f} s)"
     )
     return result
+
+
+def _frequency_response(
+    element: ControlElement, p_fit: np.ndarray, say: Callable[[str], None]
+) -> FrequencyResponse | None:
+    """The fitted element's input → force response, or None when it fails."""
+    try:
+        return frequency_response(element, p_fit)
+    except (RuntimeError, np.linalg.LinAlgError) as exc:
+        say(f"frequency response failed: {exc}")
+        return None
+
+
+def _identity(
+    study: RecordStudy,
+    element: ControlElement,
+    setup: FitSetup,
+    p_fit: np.ndarray,
+    status: str,
+    converged: bool,
+) -> dict[str, Any]:
+    """The result's study, model, status and parameter entries."""
+    names = setup.names
+    return {
+        "study": study.name,
+        "study_path": str(study.path),
+        "model": study.model,
+        "model_options": element.options(),  # type: ignore[attr-defined]
+        "status": status,
+        "converged": converged,
+        "parameters": dict(zip(names, map(float, p_fit), strict=True)),
+        "units": {q.name: q.unit for q in element.parameters},
+        "fixed": tuple(n for k, n in enumerate(names) if k not in setup.free),
+    }
 
 
 def _prepare(

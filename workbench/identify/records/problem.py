@@ -147,7 +147,26 @@ class _GaussNewtonCache(ca.Callback):
 
 
 class FitProblem:
-    """The least-squares NLP of a study: residuals, constraints, Ipopt solver."""
+    """The least-squares NLP of a study: residuals, constraints, Ipopt solver.
+
+    Parameters
+    ----------
+    setup
+        Parameter bookkeeping (:func:`setup_fit`).
+    records
+        The fit records.
+    masks
+        Their evaluated samples (:func:`~workbench.identify.records.data.record_mask`).
+    substeps
+        RK4 sub-steps per sample of each record.
+    options
+        Fit options (``kappa_margin`` for the stiffness bounds).
+    threads
+        Threads (parallel chains of records).
+    currents
+        Further currents (A) at which the stiffness bound holds (those of the validation
+        records, whose simulation must stay resolved too).
+    """
 
     def __init__(
         self,
@@ -159,15 +178,54 @@ class FitProblem:
         threads: int,
         currents: Sequence[float] = (),
     ) -> None:
-        """Build the NLP; ``currents`` adds the stiffness bound at further currents (those
-        of the validation records, whose simulation must stay resolved too)."""
         currents = [i for r in records for i in record_currents(r)] + list(currents)
-        element = setup.element
-        form = _form_for(element, records, setup.fixed)
         nth = len(setup.free)
         self.setup = setup
         theta = ca.MX.sym("theta", nth)
         p = setup.full(theta)
+        r_all, jac_parts = self._residuals(setup, records, masks, substeps, threads, theta, p)
+        self.residual = ca.Function("residual", [theta], [r_all])
+        self.residual_jacobian = ca.Function(
+            "residual_jacobian",
+            [theta],
+            [ca.vertcat(*[a for a, _ in jac_parts]), ca.vertcat(*[b for _, b in jac_parts])],
+        )
+        self.m = int(r_all.numel())
+        self.g, self.lbg, self.ubg = _constraints(setup, p, currents, options)
+        self.theta = theta
+        self.constraint = ca.Function("constraint", [theta], [self.g])
+        self.cache = _GaussNewtonCache(self.residual_jacobian, nth)
+        f_val, grad, hess = self.cache(theta)
+        pp = ca.MX.sym("p", 0)
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", self.g.numel())
+        hess_g = ca.hessian(ca.dot(lam_g, self.g), theta)[0] if self.g.numel() else 0
+        self.grad_f = ca.Function(
+            "grad_f", [theta, pp], [f_val, grad], ["x", "p"], ["f", "grad_f_x"]
+        )
+        self.hess_lag = ca.Function(
+            "hess_lag",
+            [theta, pp, lam_f, lam_g],
+            [ca.triu(lam_f * hess + hess_g)],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        )
+        self.f = 0.5 * ca.sumsqr(self.residual(theta))
+
+    @staticmethod
+    def _residuals(
+        setup: FitSetup,
+        records: Sequence[MeasuredRecord],
+        masks: list[np.ndarray],
+        substeps: Sequence[int],
+        threads: int,
+        theta: ca.MX,
+        p: list[Any],
+    ) -> tuple[ca.MX, list[tuple[ca.MX, ca.MX]]]:
+        """The residuals of every record (normalised by its force range) and, from the
+        graph with sensitivities, each record's residual with its Jacobian in θ."""
+        element = setup.element
+        form = _form_for(element, records, setup.fixed)
         theta_ref = setup.theta_of(setup.fixed_values)
         rho = [form.rho_dyn(p, r.current) for r in records]
         residual_parts, jac_parts = [], []
@@ -189,56 +247,7 @@ class FitProblem:
             if feats.jac[j] is not None:
                 jac = jac + ca.mtimes(dr_dphi, ca.mtimes(feats.jac[j], feats.drho[j]))
             jac_parts.append((r_j, jac))
-        r_all = ca.vertcat(*residual_parts)
-        self.residual = ca.Function("residual", [theta], [r_all])
-        self.residual_jacobian = ca.Function(
-            "residual_jacobian",
-            [theta],
-            [ca.vertcat(*[a for a, _ in jac_parts]), ca.vertcat(*[b for _, b in jac_parts])],
-        )
-        self.m = int(r_all.numel())
-        # constraints: non-negative laws across the input range, bounded hysteresis rate
-        lo_in, hi_in = element.input_bounds()
-        grid = np.linspace(lo_in[0], hi_in[0], 11)
-        p_nom = setup.fixed_values
-        g, lbg, ubg = [], [], []
-        if hasattr(element, "admissible"):
-            for i in grid:
-                scale_fn = getattr(element, "admissible_scale", element.admissible)
-                ref = np.abs(np.array(ca.DM(scale_fn(ca.DM(p_nom), i))).ravel())
-                ref = np.maximum(ref, 1e-6)
-                val = element.admissible(p, i)
-                g.append(val / ca.DM(ref))
-                lbg += [0.0] * val.numel()
-                ubg += [np.inf] * val.numel()
-        for i in sorted(set(currents)):
-            bound = _kappa_bound(element, i, options, setup.fixed_values)
-            if bound is not None:
-                gk, upper = element.stiffness_constraints(p, i, bound)
-                g.append(gk)
-                lbg += [-np.inf] * len(upper)
-                ubg += upper
-        self.g = ca.vertcat(*g) if g else ca.MX(0, 1)
-        self.lbg, self.ubg = np.array(lbg), np.array(ubg)
-        self.theta = theta
-        self.constraint = ca.Function("constraint", [theta], [self.g])
-        self.cache = _GaussNewtonCache(self.residual_jacobian, nth)
-        f_val, grad, hess = self.cache(theta)
-        pp = ca.MX.sym("p", 0)
-        lam_f = ca.MX.sym("lam_f")
-        lam_g = ca.MX.sym("lam_g", self.g.numel())
-        hess_g = ca.hessian(ca.dot(lam_g, self.g), theta)[0] if self.g.numel() else 0
-        self.grad_f = ca.Function(
-            "grad_f", [theta, pp], [f_val, grad], ["x", "p"], ["f", "grad_f_x"]
-        )
-        self.hess_lag = ca.Function(
-            "hess_lag",
-            [theta, pp, lam_f, lam_g],
-            [ca.triu(lam_f * hess + hess_g)],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
-        )
-        self.f = 0.5 * ca.sumsqr(self.residual(theta))
+        return ca.vertcat(*residual_parts), jac_parts
 
     def solver(self, max_iter: int, tol: float) -> ca.Function:
         opts = {
@@ -262,6 +271,35 @@ class FitProblem:
     def objective(self, theta: np.ndarray) -> float:
         r = np.array(self.residual(theta)).ravel()
         return 0.5 * float(r @ r)
+
+
+def _constraints(
+    setup: FitSetup, p: list[Any], currents: Sequence[float], options: FitOptions
+) -> tuple[ca.MX, np.ndarray, np.ndarray]:
+    """Non-negative laws across the input range (11 currents, scaled by their nominal
+    size) and the bounded hysteresis rate at every current: g, lower and upper bounds."""
+    element = setup.element
+    lo_in, hi_in = element.input_bounds()
+    grid = np.linspace(lo_in[0], hi_in[0], 11)
+    p_nom = setup.fixed_values
+    g, lbg, ubg = [], [], []
+    if hasattr(element, "admissible"):
+        for i in grid:
+            scale_fn = getattr(element, "admissible_scale", element.admissible)
+            ref = np.abs(np.array(ca.DM(scale_fn(ca.DM(p_nom), i))).ravel())
+            ref = np.maximum(ref, 1e-6)
+            val = element.admissible(p, i)
+            g.append(val / ca.DM(ref))
+            lbg += [0.0] * val.numel()
+            ubg += [np.inf] * val.numel()
+    for i in sorted(set(currents)):
+        bound = _kappa_bound(element, i, options, setup.fixed_values)
+        if bound is not None:
+            gk, upper = element.stiffness_constraints(p, i, bound)
+            g.append(gk)
+            lbg += [-np.inf] * len(upper)
+            ubg += upper
+    return (ca.vertcat(*g) if g else ca.MX(0, 1)), np.array(lbg), np.array(ubg)
 
 
 def gauss_newton_covariance(

@@ -433,6 +433,18 @@ def _report(result: IdentificationResult) -> str:
                 else " (no coil lag: constant-current records do not identify one)"
             )
         )
+    lines += _report_tables(result, same)
+    lines += ["", "Figures: force_loops.png, frequency_response.png.", ""]
+    return "\n".join(lines)
+
+
+def _report_tables(result: IdentificationResult, same: bool) -> list[str]:
+    """The report's per-record and per-parameter tables (markdown lines)."""
+
+    def fmt(v: float | None) -> str:
+        return "–" if v is None else f"{v:.4f}"
+
+    lines: list[str] = []
     head = "| record | role | current [A] | NRMSE | published fit |"
     rule = "|---|---|---|---|---|"
     if same:
@@ -452,5 +464,4 @@ def _report(result: IdentificationResult) -> str:
             f"| {n} | {v:.6g} | {result.units.get(n, '')} | "
             f"{'–' if se is None else f'{se:.3g}'} | {'yes' if n in result.fixed else ''} |"
         )
-    lines += ["", "Figures: force_loops.png, frequency_response.png.", ""]
-    return "\n".join(lines)
+    return lines

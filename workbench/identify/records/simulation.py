@@ -230,6 +230,26 @@ class _Features:
         nr = nv + nc
         driven = isinstance(form, _DrivenForm)
         nw = 8 if driven else 6
+        step = self._block_step(ns, nv, nr, nw, driven)
+        cols, starts_out = _refined_columns(records, substeps, driven)
+        nchain, length, place, w_all, rv_all, rc_all = _chains(
+            records, cols, rv, rc, threads, nv, nc, nw
+        )
+        self._run_chains(
+            step,
+            records,
+            jacobian,
+            (ns, nv, nr, nw),
+            nchain,
+            length,
+            place,
+            starts_out,
+            (w_all, rv_all, rc_all),
+        )
+
+    def _block_step(self, ns: int, nv: int, nr: int, nw: int, driven: bool) -> ca.Function:
+        """``_BLOCK`` RK4 steps of the states with the features at both ends of each."""
+        form = self.form
 
         def rhs(s: Any, w: Any, rho: Any) -> Any:
             full = self._assemble(rho[:nv], rho[nv:])
@@ -267,63 +287,25 @@ class _Features:
             state, ph = one(state, wb[:, k], rb[:, k])
             phis_b.append(ph)
         step = ca.Function("block_step", [sb, wb, rb], [state, ca.horzcat(*phis_b)])
-        # data of each record on its refined grid
-        cols, starts_out = [], []
-        for rec, m in zip(records, substeps, strict=True):
-            frac = np.arange(m) / m
-            x0, x1 = rec.x[:-1, None], rec.x[1:, None]
-            v0, v1 = rec.v[:-1, None], rec.v[1:, None]
-            xa = (x0 + (x1 - x0) * frac).ravel()
-            xb = (x0 + (x1 - x0) * (frac + 1.0 / m)).ravel()
-            va = (v0 + (v1 - v0) * frac).ravel()
-            vb = (v0 + (v1 - v0) * (frac + 1.0 / m)).ravel()
-            h = np.repeat(np.diff(rec.t) / m, m)
-            reset = np.zeros(h.size)
-            reset[0] = 1.0
-            rows = [xa, xb, va, vb, h, reset]
-            if driven:
-                # zero-order hold: u_k acts over [t_k, t_k+1); the force at t_k+1 sees u_k+1
-                u = _record_input(rec)
-                u_hold = np.repeat(u[:-1], m)
-                u_end = u_hold.copy()
-                u_end[m - 1 :: m] = u[1:]
-                rows += [u_hold, u_end]
-            cols.append(np.vstack(rows))
-            # φ(t_0) is phi_in of column 0; φ(t_k+1) is phi_out of column (k+1) m − 1
-            starts_out.append(np.arange(1, rec.t.size) * m - 1)
-        nchain = max(1, min(threads, len(records)))
-        order = sorted(range(len(records)), key=lambda j: -cols[j].shape[1])
-        chains: list[list[int]] = [[] for _ in range(nchain)]
-        load = [0] * nchain
-        for j in order:
-            c = int(np.argmin(load))
-            chains[c].append(j)
-            load[c] += cols[j].shape[1]
-        length = _BLOCK * math.ceil(max(load) / _BLOCK)
-        w_all, rv_all, rc_all = [], [], []
-        place: dict[int, tuple[int, int]] = {}
-        for c, members in enumerate(chains):
-            offset = 0
-            rv_parts, rc_parts, w_parts = [], [], []
-            for j in members:
-                ncol = cols[j].shape[1]
-                place[j] = (c, offset)
-                w_parts.append(cols[j])
-                rv_parts.append(ca.repmat(rv[j], 1, ncol))
-                rc_parts.append(np.repeat(np.reshape(rc[j], (-1, 1)), ncol, axis=1))
-                offset += ncol
-            pad = length - offset
-            if pad or not members:
-                # zero-length steps at rest: the state does not move
-                last = cols[members[-1]][:, -1] if members else np.zeros(nw)
-                rest = [last[1], last[1], 0.0, 0.0, 0.0, 0.0] + [last[-1]] * (nw - 6)
-                filler = np.tile(np.array(rest)[:, None], (1, pad))
-                w_parts.append(filler)
-                rv_parts.append(ca.repmat(rv[members[-1]] if members else ca.DM.zeros(nv), 1, pad))
-                rc_parts.append(np.zeros((nc, pad)))
-            w_all.append(np.hstack(w_parts))
-            rv_all.append(ca.horzcat(*rv_parts) if nv else ca.DM(0, length))
-            rc_all.append(np.hstack(rc_parts) if nc else np.zeros((0, length)))
+        return step
+
+    def _run_chains(
+        self,
+        step: ca.Function,
+        records: Sequence[MeasuredRecord],
+        jacobian: bool,
+        sizes: tuple[int, int, int, int],
+        nchain: int,
+        length: int,
+        place: dict[int, tuple[int, int]],
+        starts_out: list[np.ndarray],
+        data: tuple[list[np.ndarray], list[Any], list[np.ndarray]],
+    ) -> None:
+        """Run the chains (with the forward sweep of sensitivities) and pick out each
+        record's features φ and their Jacobians."""
+        ns, nv, nr, nw = sizes
+        nc = nr - nv
+        w_all, rv_all, rc_all = data
         chain = step.mapaccum(length // _BLOCK)
         ws = ca.MX.sym("W", nw, length)
         rvs = ca.MX.sym("RV", nv, length)
@@ -370,6 +352,87 @@ class _Features:
                 idx = (b0 + starts_out[j]).tolist()
                 blocks.append(ca.vertcat(res_j[1][0, b0], res_j[1][1, idx].T))
             self.jac.append(ca.horzcat(*blocks))
+
+
+def _refined_columns(
+    records: Sequence[MeasuredRecord], substeps: Sequence[int], driven: bool
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Each record on its refined grid (x_a, x_b, v_a, v_b, h, reset; driven also
+    u_hold, u_end), and the columns whose end feature is φ(t_k+1)."""
+    # data of each record on its refined grid
+    cols, starts_out = [], []
+    for rec, m in zip(records, substeps, strict=True):
+        frac = np.arange(m) / m
+        x0, x1 = rec.x[:-1, None], rec.x[1:, None]
+        v0, v1 = rec.v[:-1, None], rec.v[1:, None]
+        xa = (x0 + (x1 - x0) * frac).ravel()
+        xb = (x0 + (x1 - x0) * (frac + 1.0 / m)).ravel()
+        va = (v0 + (v1 - v0) * frac).ravel()
+        vb = (v0 + (v1 - v0) * (frac + 1.0 / m)).ravel()
+        h = np.repeat(np.diff(rec.t) / m, m)
+        reset = np.zeros(h.size)
+        reset[0] = 1.0
+        rows = [xa, xb, va, vb, h, reset]
+        if driven:
+            # zero-order hold: u_k acts over [t_k, t_k+1); the force at t_k+1 sees u_k+1
+            u = _record_input(rec)
+            u_hold = np.repeat(u[:-1], m)
+            u_end = u_hold.copy()
+            u_end[m - 1 :: m] = u[1:]
+            rows += [u_hold, u_end]
+        cols.append(np.vstack(rows))
+        # φ(t_0) is phi_in of column 0; φ(t_k+1) is phi_out of column (k+1) m − 1
+        starts_out.append(np.arange(1, rec.t.size) * m - 1)
+    return cols, starts_out
+
+
+def _chains(
+    records: Sequence[MeasuredRecord],
+    cols: list[np.ndarray],
+    rv: list[ca.MX],
+    rc: list[np.ndarray],
+    threads: int,
+    nv: int,
+    nc: int,
+    nw: int,
+) -> tuple[int, int, dict[int, tuple[int, int]], list[np.ndarray], list[Any], list[np.ndarray]]:
+    """Records laid end to end in ``threads`` balanced chains, padded with steps at rest
+    to a common length (a multiple of ``_BLOCK``): chain count, length, each record's
+    (chain, offset), and the per-chain step data, ρ_var and ρ_const columns."""
+    nchain = max(1, min(threads, len(records)))
+    order = sorted(range(len(records)), key=lambda j: -cols[j].shape[1])
+    chains: list[list[int]] = [[] for _ in range(nchain)]
+    load = [0] * nchain
+    for j in order:
+        c = int(np.argmin(load))
+        chains[c].append(j)
+        load[c] += cols[j].shape[1]
+    length = _BLOCK * math.ceil(max(load) / _BLOCK)
+    w_all, rv_all, rc_all = [], [], []
+    place: dict[int, tuple[int, int]] = {}
+    for c, members in enumerate(chains):
+        offset = 0
+        rv_parts, rc_parts, w_parts = [], [], []
+        for j in members:
+            ncol = cols[j].shape[1]
+            place[j] = (c, offset)
+            w_parts.append(cols[j])
+            rv_parts.append(ca.repmat(rv[j], 1, ncol))
+            rc_parts.append(np.repeat(np.reshape(rc[j], (-1, 1)), ncol, axis=1))
+            offset += ncol
+        pad = length - offset
+        if pad or not members:
+            # zero-length steps at rest: the state does not move
+            last = cols[members[-1]][:, -1] if members else np.zeros(nw)
+            rest = [last[1], last[1], 0.0, 0.0, 0.0, 0.0] + [last[-1]] * (nw - 6)
+            filler = np.tile(np.array(rest)[:, None], (1, pad))
+            w_parts.append(filler)
+            rv_parts.append(ca.repmat(rv[members[-1]] if members else ca.DM.zeros(nv), 1, pad))
+            rc_parts.append(np.zeros((nc, pad)))
+        w_all.append(np.hstack(w_parts))
+        rv_all.append(ca.horzcat(*rv_parts) if nv else ca.DM(0, length))
+        rc_all.append(np.hstack(rc_parts) if nc else np.zeros((0, length)))
+    return nchain, length, place, w_all, rv_all, rc_all
 
 
 @dataclass(frozen=True)

@@ -409,6 +409,41 @@ def study_from_table(
         raise InputError(
             f"key 'model': unknown model {model!r}; expected one of {sorted(MODELS)}", src
         )
+    columns, units, named = _columns_and_units(raw, raw_signals, src)
+    root = _data_root(raw, path, data_root, src)
+    velocity = _velocity(raw, raw_signals, named, src)
+    opts = _load_options(raw, src)
+    element = make_element(model, opts.model_options, src)
+    _check_parameter_keys(opts, element, model, src)
+    study_signals = None
+    if raw_signals is not None:
+        study_signals = _signal_spec(raw_signals, "signals", element, model, velocity, src)
+        columns = list(study_signals.quantities)
+        input_unit = element.inputs[0].unit
+        units = {
+            q: study_signals.units.get(q, input_unit if q == "u" else _SI_UNITS[q]) for q in columns
+        }
+    records = _record_specs(raw, raw_signals, study_signals, element, model, velocity, src)
+    if not any(r.role == "fit" for r in records):
+        raise InputError("no record has role 'fit'; at least one is needed", src)
+    return RecordStudy(
+        path=path,
+        name=path.stem,
+        model=model,
+        data_root=root,
+        columns=tuple(columns),
+        units=units,
+        records=tuple(records),
+        options=opts,
+        velocity=velocity,
+        signals=study_signals,
+    )
+
+
+def _columns_and_units(
+    raw: dict[str, Any], raw_signals: dict[str, Any] | None, src: str
+) -> tuple[list[str], dict[str, str], list[str]]:
+    """Columns, their units and the named columns (plain path; empty with [signals])."""
     if raw_signals is not None:
         for key in ("columns", "units"):
             if key in raw:
@@ -454,7 +489,16 @@ def study_from_table(
                     src,
                 )
             units[c] = u
-    # data root
+    return columns, units, named
+
+
+def _data_root(
+    raw: dict[str, Any],
+    path: Path,
+    data_root: str | os.PathLike[str] | None,
+    src: str,
+) -> Path:
+    """The records' folder: the one given, else ``data_root`` relative to the study."""
     if data_root is not None:
         root = Path(data_root)
     else:
@@ -463,7 +507,13 @@ def study_from_table(
         if not isinstance(raw["data_root"], str):
             raise InputError(f"key 'data_root' must be a string, got {raw['data_root']!r}", src)
         root = (path.parent / raw["data_root"]).resolve()
-    # velocity input
+    return root
+
+
+def _velocity(
+    raw: dict[str, Any], raw_signals: dict[str, Any] | None, named: list[str], src: str
+) -> str:
+    """The ``velocity`` key, checked against the path and the columns."""
     if raw_signals is not None:
         velocity = raw.get("velocity", "column" if "v" in named else "derived")
         if velocity not in ("column", "derived"):
@@ -477,9 +527,11 @@ def study_from_table(
             raise InputError(f"key 'velocity': {velocity!r}; expected 'column' or 'central'", src)
         if velocity == "column" and "v" not in named:
             raise InputError("key 'velocity' = 'column' but there is no v column", src)
-    # options
-    opts = _load_options(raw, src)
-    element = make_element(model, opts.model_options, src)
+    return velocity
+
+
+def _check_parameter_keys(opts: FitOptions, element: ControlElement, model: str, src: str) -> None:
+    """The parameter names in ``bounds``, ``fixed``, ``start`` and ``free`` exist."""
     names = set(element.parameter_names)
     for key, table in (("bounds", opts.bounds), ("fixed", opts.fixed), ("start", opts.start)):
         for name in table:
@@ -499,35 +551,47 @@ def study_from_table(
                 f"of {sorted(names)}",
                 src,
             )
-    lo_in, hi_in = element.input_bounds()
-    input_unit = element.inputs[0].unit
 
-    def signal_spec(table: dict[str, Any], where: str) -> SignalSpec:
-        spec = parse_signal_spec(table, where, src, input_unit)
-        if "u" in spec.quantities and len(element.inputs) != 1:
-            raise InputError(
-                f"key '{where}.columns': one input column 'u' but model {model!r} has "
-                f"{len(element.inputs)} inputs",
-                src,
-            )
-        if velocity == "column" and "v" not in spec.quantities:
-            raise InputError(f"key 'velocity' = 'column' but {where}.columns maps no 'v'", src)
-        if velocity == "derived" and spec.velocity_filter is None:
-            raise InputError(
-                f"key '{where}.velocity_filter' missing: the velocity is derived from the "
-                "stroke (no v column, or velocity = 'derived'); expected e.g. { method = "
-                "'butterworth', cutoff_hz = 25.0 }",
-                src,
-            )
-        return spec
 
-    study_signals = signal_spec(raw_signals, "signals") if raw_signals is not None else None
-    if study_signals is not None:
-        columns = list(study_signals.quantities)
-        units = {
-            q: study_signals.units.get(q, input_unit if q == "u" else _SI_UNITS[q]) for q in columns
-        }
-    # records
+def _signal_spec(
+    table: dict[str, Any],
+    where: str,
+    element: ControlElement,
+    model: str,
+    velocity: str,
+    src: str,
+) -> SignalSpec:
+    """A ``[signals]`` table, parsed and checked against the model and the velocity."""
+    spec = parse_signal_spec(table, where, src, element.inputs[0].unit)
+    if "u" in spec.quantities and len(element.inputs) != 1:
+        raise InputError(
+            f"key '{where}.columns': one input column 'u' but model {model!r} has "
+            f"{len(element.inputs)} inputs",
+            src,
+        )
+    if velocity == "column" and "v" not in spec.quantities:
+        raise InputError(f"key 'velocity' = 'column' but {where}.columns maps no 'v'", src)
+    if velocity == "derived" and spec.velocity_filter is None:
+        raise InputError(
+            f"key '{where}.velocity_filter' missing: the velocity is derived from the "
+            "stroke (no v column, or velocity = 'derived'); expected e.g. { method = "
+            "'butterworth', cutoff_hz = 25.0 }",
+            src,
+        )
+    return spec
+
+
+def _record_specs(
+    raw: dict[str, Any],
+    raw_signals: dict[str, Any] | None,
+    study_signals: SignalSpec | None,
+    element: ControlElement,
+    model: str,
+    velocity: str,
+    src: str,
+) -> list[RecordSpec]:
+    """The ``records`` array: each record's file, current, role and signals (a split
+    record gives its fit and its validation part)."""
     recs_raw = raw["records"]
     if not isinstance(recs_raw, list) or not recs_raw:
         raise InputError("key 'records' must be a non-empty array of tables", src)
@@ -550,50 +614,50 @@ def study_from_table(
         if "signals" in rec:
             if not isinstance(rec["signals"], dict):
                 raise InputError(f"key '{where}.signals' must be a table", src)
-            spec = signal_spec({**raw_signals, **rec["signals"]}, f"{where}.signals")
-        has_u = spec is not None and "u" in spec.quantities
-        if "current" not in rec and not has_u:
-            raise InputError(f"key '{where}.current' missing ({rec['file']})", src)
-        cur = None
-        if "current" in rec:
-            cur = _number(rec["current"], f"key '{where}.current' ({rec['file']})", source=src)
-            if not lo_in[0] <= cur <= hi_in[0]:
-                raise InputError(
-                    f"key '{where}.current' ({rec['file']}): {cur} {input_unit} outside the "
-                    f"input range [{lo_in[0]}, {hi_in[0]}] {input_unit}",
-                    src,
-                )
-        if spec is not None and spec.split:
-            if "role" in rec:
-                raise InputError(
-                    f"key '{where}.role' ({rec['file']}): a split record has both roles "
-                    "(its first part is fitted, the rest validates); remove 'role'",
-                    src,
-                )
-            records.append(RecordSpec(rec["file"], cur, "fit", spec, "fit"))
-            records.append(RecordSpec(rec["file"], cur, "validate", spec, "validate"))
-            continue
-        role = rec.get("role", "fit")
-        if role not in _ROLES:
+            assert raw_signals is not None  # 'signals' is allowed only with [signals]
+            spec = _signal_spec(
+                {**raw_signals, **rec["signals"]}, f"{where}.signals", element, model, velocity, src
+            )
+        records += _record_entries(rec, where, spec, element, src)
+    return records
+
+
+def _record_entries(
+    rec: dict[str, Any], where: str, spec: SignalSpec | None, element: ControlElement, src: str
+) -> list[RecordSpec]:
+    """One record's current (checked against the input range) and role."""
+    lo_in, hi_in = element.input_bounds()
+    input_unit = element.inputs[0].unit
+    has_u = spec is not None and "u" in spec.quantities
+    if "current" not in rec and not has_u:
+        raise InputError(f"key '{where}.current' missing ({rec['file']})", src)
+    cur = None
+    if "current" in rec:
+        cur = _number(rec["current"], f"key '{where}.current' ({rec['file']})", source=src)
+        if not lo_in[0] <= cur <= hi_in[0]:
             raise InputError(
-                f"key '{where}.role' ({rec['file']}): {role!r}; expected 'fit' or 'validate'",
+                f"key '{where}.current' ({rec['file']}): {cur} {input_unit} outside the "
+                f"input range [{lo_in[0]}, {hi_in[0]}] {input_unit}",
                 src,
             )
-        records.append(RecordSpec(rec["file"], cur, role, spec))
-    if not any(r.role == "fit" for r in records):
-        raise InputError("no record has role 'fit'; at least one is needed", src)
-    return RecordStudy(
-        path=path,
-        name=path.stem,
-        model=model,
-        data_root=root,
-        columns=tuple(columns),
-        units=units,
-        records=tuple(records),
-        options=opts,
-        velocity=velocity,
-        signals=study_signals,
-    )
+    if spec is not None and spec.split:
+        if "role" in rec:
+            raise InputError(
+                f"key '{where}.role' ({rec['file']}): a split record has both roles "
+                "(its first part is fitted, the rest validates); remove 'role'",
+                src,
+            )
+        return [
+            RecordSpec(rec["file"], cur, "fit", spec, "fit"),
+            RecordSpec(rec["file"], cur, "validate", spec, "validate"),
+        ]
+    role = rec.get("role", "fit")
+    if role not in _ROLES:
+        raise InputError(
+            f"key '{where}.role' ({rec['file']}): {role!r}; expected 'fit' or 'validate'",
+            src,
+        )
+    return [RecordSpec(rec["file"], cur, role, spec)]
 
 
 def _load_options(raw: dict[str, Any], src: str) -> FitOptions:

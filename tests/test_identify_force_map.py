@@ -121,7 +121,8 @@ def test_install_fit_round_trip(result, tmp_path, shared_data):
     assert target == tmp_path / "dmsp20_muscle.json"
     law = MuscleForceLaw.from_json(target)
     body = json.loads(target.read_text())
-    assert body["source_study"] == "dmsp20_muscle.toml" and body["data_file"] == DMSP20
+    assert body["provenance"]["study"] == "dmsp20_muscle.toml"
+    assert body["provenance"]["data_files"] == [DMSP20]
     assert body["units"]["f0"] == "N" and body["rest_length"] == 0.3
     p, eps, _ = _measured(shared_data / MUSCLE_DIR / DMSP20, 0.300)
     assert law.evaluate(p, eps) == pytest.approx(res.law.evaluate(p, eps), rel=1e-12)

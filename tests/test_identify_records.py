@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from datetime import date
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,9 @@ from workbench.identify.records import (
     record_substeps,
     simulate_force,
 )
+from workbench.provenance import PROVENANCE_KEYS, provenance, read_provenance
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _study_text(
@@ -318,11 +322,71 @@ def test_identify_study_writes_results_and_installs(tiny_study, tmp_path):
     path = install_fit(result, tmp_path / "data")
     assert path == tmp_path / "data" / "actuators" / "tiny.json"
     installed = json.loads(path.read_text())
-    assert installed["source_study"] == "tiny.toml"
+    assert installed["provenance"]["study"] == "tiny.toml"
+    assert installed["provenance"]["data_files"] == ["a.txt", "b.txt"]
+    assert installed["provenance"]["fitted_by"] == "workbench.identify.records"
+    assert read_provenance(installed) == installed["provenance"]
+    assert not {"source_study", "date", "status", "converged"} & set(installed)
     assert installed["mean_nrmse"] == pytest.approx(result.mean_nrmse())
     el = load_installed_fit(path)
     assert isinstance(el, AlgebraicDamper)
     assert el.parameter_vector() == pytest.approx(list(result.parameters.values()))
+
+
+def test_old_and_new_provenance_keys_give_the_same_provenance():
+    """A fitted actuator file with the old provenance keys (records writer and force-map
+    writer) reads as the same provenance as one with the new ``provenance`` object."""
+    records = [
+        {"file": "a.txt:fit", "role": "fit", "current": 0.0, "nrmse": 0.1},
+        {"file": "a.txt:validate", "role": "validate", "current": 0.0, "nrmse": 0.2},
+        {"file": "b.txt", "role": "fit", "current": 0.5, "nrmse": 0.1},
+    ]
+    old = {
+        "model": "mr_tanh",
+        "parameters": {},
+        "source_study": "s.toml",
+        "date": "2026-12-12",
+        "status": "Solve_Succeeded",
+        "converged": True,
+        "records": records,
+    }
+    new = {
+        "model": "mr_tanh",
+        "parameters": {},
+        "provenance": provenance(
+            "s.toml",
+            ["a.txt", "a.txt", "b.txt"],
+            "workbench.identify.records",
+            "Solve_Succeeded",
+            True,
+            date(2026, 12, 12),
+        ),
+        "records": records,
+    }
+    assert read_provenance(old) == read_provenance(new) == new["provenance"]
+    assert new["provenance"]["data_files"] == ["a.txt", "b.txt"]
+    old_map = {
+        "model": "tondu_lopez",
+        "source": "m.toml on d.csv",
+        "source_study": "m.toml",
+        "data_file": "d.csv",
+        "status": "Solve_Succeeded",
+        "fit_by": "workbench.identify.force_map",
+    }
+    new_map = {
+        "model": "tondu_lopez",
+        "provenance": provenance(
+            "m.toml", ["d.csv"], "workbench.identify.force_map", "Solve_Succeeded", True
+        ),
+    }
+    got_old, got_new = read_provenance(old_map), read_provenance(new_map)
+    assert got_old.pop("date") is None and got_new.pop("date") == date.today().isoformat()
+    assert got_old == got_new
+    # the shipped files carry the new keys only
+    for path in (REPO / "data" / "actuators").glob("*.json"):
+        document = json.loads(path.read_text())
+        assert set(document["provenance"]) == set(PROVENANCE_KEYS), path.name
+        assert not {"source", "source_study", "data_file", "fit_by", "date"} & set(document)
 
 
 @pytest.mark.parametrize(

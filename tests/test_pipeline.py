@@ -87,7 +87,7 @@ def test_refit_of_an_element_without_a_source_study(
 ) -> None:
     element = tmp_path / "anonymous.json"
     data = json.loads((repo / "data" / "actuators" / "dmsp20_muscle.json").read_text())
-    data.pop("source_study")
+    data.pop("provenance")
     element.write_text(json.dumps(data))
     text = active_design.read_text().replace(
         f"{repo}/data/actuators/dmsp20_muscle.json", str(element)

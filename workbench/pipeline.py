@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from workbench.errors import InputError, SolverError
+from workbench.provenance import read_provenance
 from workbench.report import versions, write_evaluation, write_front, write_json
 from workbench.studies import Design, load_design
 
@@ -216,7 +217,7 @@ def refit_elements(
         raise InputError("--refit: the design has no fitted element to refit", str(design.path))
     for k, path in enumerate(files, start=1):
         try:
-            study_name = json.loads(path.read_text()).get("source_study")
+            study_name = read_provenance(json.loads(path.read_text()))["study"]
         except (OSError, ValueError) as err:
             raise InputError(f"--refit: cannot read the element file: {err}", str(path)) from None
         if not study_name:

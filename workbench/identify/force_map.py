@@ -59,6 +59,7 @@ from workbench.actuators.muscle import (
 )
 from workbench.errors import InputError, SolverError
 from workbench.outputs import install_text, write_csv, write_figure, write_text
+from workbench.provenance import provenance
 from workbench.tomlfile import read_toml
 
 __all__ = [
@@ -1014,11 +1015,15 @@ def install_fit(result: ForceMapResult, data_dir: str | Path, force: bool = Fals
         )
     target = Path(data_dir) / f"{result.study}.json"
     target.parent.mkdir(parents=True, exist_ok=True)
-    body = result.law.to_dict() | {
-        "source_study": Path(result.study_file).name,
-        "data_file": Path(result.data_file).name,
+    law = {k: v for k, v in result.law.to_dict().items() if k != "source"}
+    body = law | {
         "std_errors": dict(zip(result.names, map(_finite_or_none, result.std_errors), strict=True)),
-        "status": result.status,
-        "fit_by": "workbench.identify.force_map",
+        "provenance": provenance(
+            Path(result.study_file).name,
+            [Path(result.data_file).name],
+            "workbench.identify.force_map",
+            result.status,
+            result.converged,
+        ),
     }
     return install_text(target, json.dumps(body, indent=2, allow_nan=False) + "\n", force)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-from datetime import date
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +18,7 @@ from workbench.identify.records.study import (
 )
 from workbench.jsonsafe import json_safe
 from workbench.outputs import install_text
+from workbench.provenance import file_of, provenance
 
 
 # -- installing a fit for designs ---------------------------------------------------------------
@@ -47,7 +47,8 @@ def install_fit(
     -------
     Path
         ``<actuators>/<study stem>.json`` with model, model options, parameters (SI),
-        units, standard errors, source study, date, Ipopt status and mean NRMSE.
+        units, standard errors, provenance (:func:`workbench.provenance.provenance`: study,
+        data files, date, Ipopt status) and mean NRMSE.
     """
     folder = Path(data_dir)
     if folder.name != "actuators":
@@ -61,10 +62,13 @@ def install_fit(
         "units": result.units,
         "standard_errors": result.standard_errors,
         "fixed": list(result.fixed),
-        "source_study": Path(result.study_path).name,
-        "date": date.today().isoformat(),
-        "status": result.status,
-        "converged": result.converged,
+        "provenance": provenance(
+            Path(result.study_path).name,
+            [file_of(r.file) for r in result.records],
+            "workbench.identify.records",
+            result.status,
+            result.converged,
+        ),
         "mean_nrmse": result.mean_nrmse(),
         "mean_nrmse_by_role": {r: result.mean_nrmse(r) for r in ("fit", "validate")},
         "reference_mean_nrmse": result.reference_mean_nrmse(),

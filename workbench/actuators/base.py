@@ -119,6 +119,11 @@ class ControlElement(ABC):
         The parameters with units and bounds.
     values
         Current parameter values by name (SI units); defaults to the nominals.
+
+    Parameters
+    ----------
+    values
+        Parameter values by name (SI units); missing names take their nominals.
     """
 
     name: str = ""
@@ -183,13 +188,40 @@ class ControlElement(ABC):
 
     @abstractmethod
     def force(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """Element force (N, element convention, positive in tension)."""
+        """Element force (N, element convention, positive in tension).
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
 
     @abstractmethod
     def inverse(self, f_desired: Sym, s: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
         """Input that realises the desired element force, before any rule or limit.
 
         Derived symbolically from :meth:`force` where the law allows it.
+
+        Parameters
+        ----------
+        f_desired
+            Desired element force (N, tension positive).
+        s
+            Internal state (column, units of :attr:`states`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
         """
 
     # -- shared machinery --------------------------------------------------------------
@@ -283,7 +315,13 @@ class ControlElement(ABC):
         )
 
     def saturate(self, u: Sym) -> Sym:
-        """Clip an input to its physical limits."""
+        """Clip an input to its physical limits.
+
+        Parameters
+        ----------
+        u
+            Command input (column, units of :attr:`inputs`).
+        """
         lo, hi = self.input_bounds()
         return ca.fmin(ca.fmax(u, ca.DM(lo)), ca.DM(hi))
 
@@ -355,10 +393,22 @@ class ControlElement(ABC):
 
 
 def force_on_mass(element_force_n: Sym | float) -> Sym | float:
-    """Force on mass 1 (the paper's F_a, N) from the element force (N, tension +)."""
+    """Force on mass 1 (the paper's F_a, N) from the element force (N, tension +).
+
+    Parameters
+    ----------
+    element_force_n
+        Element force (N, tension positive).
+    """
     return -element_force_n
 
 
 def element_force(force_on_mass_n: Sym | float) -> Sym | float:
-    """Element force (N, tension +) that puts ``force_on_mass_n`` (N) on mass 1."""
+    """Element force (N, tension +) that puts ``force_on_mass_n`` (N) on mass 1.
+
+    Parameters
+    ----------
+    force_on_mass_n
+        Force on mass 1 (N).
+    """
     return -force_on_mass_n

@@ -98,22 +98,82 @@ class IdealActuator(ControlElement):
         return (Parameter("f_c", "Hz", 0.1, 100.0, 10.0, "cut-off frequency of the force lag"),)
 
     def time_constant(self, p: np.ndarray | None = None) -> float:
-        """Time constant τ = 1/(2π f_c) (s) of the force lag."""
+        """Time constant τ = 1/(2π f_c) (s) of the force lag.
+
+        Parameters
+        ----------
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         p = self.parameter_vector() if p is None else np.asarray(p, float)
         return 1.0 / (2 * math.pi * float(p[0]))
 
     def initial_state(self, x0: float, v0: float, u0: np.ndarray, p: Sym | np.ndarray) -> Sym:
-        """At rest at the first command: F(0) = u(0) (N)."""
+        """At rest at the first command: F(0) = u(0) (N).
+
+        Parameters
+        ----------
+        x0
+            Stroke at t = 0 (m).
+        v0
+            Stroke velocity at t = 0 (m/s).
+        u0
+            Input at t = 0 (units of :attr:`inputs`).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return ca.vertcat(u0[0])
 
     def dynamics(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """dF/dt = 2π f_c (u − F) (N/s)."""
+        """dF/dt = 2π f_c (u − F) (N/s).
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return 2 * math.pi * p[0] * (u[0] - s[0])
 
     def force(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """Element force = the state F (N)."""
+        """Element force = the state F (N).
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return s[0]
 
     def inverse(self, f_desired: Sym, s: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """Force command (N) for ``f_desired`` (N): the identity, before saturation."""
+        """Force command (N) for ``f_desired`` (N): the identity, before saturation.
+
+        Parameters
+        ----------
+        f_desired
+            Desired element force (N, tension positive).
+        s
+            Internal state (column, units of :attr:`states`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return self._inverse_fn(f_desired, p[0])

@@ -255,17 +255,39 @@ class MuscleForceLaw:
 
     # -- the law -------------------------------------------------------------------------
     def contraction(self, length: Sym | float) -> Sym | float:
-        """Contraction ε = 1 − L/L0 (dimensionless) of a muscle of length ``length`` (m)."""
+        """Contraction ε = 1 − L/L0 (dimensionless) of a muscle of length ``length`` (m).
+
+        Parameters
+        ----------
+        length
+            Muscle length (m).
+        """
         return 1 - length / self.rest_length
 
     def raw_force(self, pressure: Sym | float, contraction: Sym | float) -> Sym:
-        """Raw law (N) before ``max(0, ·)``; affine in ``pressure`` (Pa)."""
+        """Raw law (N) before ``max(0, ·)``; affine in ``pressure`` (Pa).
+
+        Parameters
+        ----------
+        pressure
+            Gauge pressure (Pa).
+        contraction
+            Contraction ε = 1 − L/L0 (dimensionless).
+        """
         return muscle_force_expression(
             self.model, pressure, contraction, self.theta, self.inner_radius
         )
 
     def force(self, pressure: Sym | float, contraction: Sym | float) -> Sym:
-        """Pulling force (N, ≥ 0) at gauge pressure ``pressure`` (Pa) and contraction ε."""
+        """Pulling force (N, ≥ 0) at gauge pressure ``pressure`` (Pa) and contraction ε.
+
+        Parameters
+        ----------
+        pressure
+            Gauge pressure (Pa).
+        contraction
+            Contraction ε = 1 − L/L0 (dimensionless).
+        """
         return ca.fmax(0, self.raw_force(pressure, contraction))
 
     @cached_property
@@ -296,7 +318,13 @@ class MuscleForceLaw:
         return np.asarray(fn(p.ravel()[None, :], e.ravel()[None, :])).reshape(p.shape)
 
     def pressure_gain(self, contraction: Any) -> np.ndarray:
-        """∂F/∂p (N/Pa) of the raw law at contraction ε, element-wise."""
+        """∂F/∂p (N/Pa) of the raw law at contraction ε, element-wise.
+
+        Parameters
+        ----------
+        contraction
+            Contraction ε = 1 − L/L0 (dimensionless).
+        """
         e = np.asarray(contraction, float)
         fn = self._functions["gain"].map(max(e.size, 1))
         return np.asarray(fn(e.ravel()[None, :])).reshape(e.shape)
@@ -512,21 +540,67 @@ class MusclePair(ControlElement):
         return eps_mount - x / L0, eps_mount + x / L0
 
     def mount_length(self, eps_mount: float | None = None) -> float:
-        """Length L_mount = L0 (1 − ε_mount) of both muscles at x = 0 (m)."""
+        """Length L_mount = L0 (1 − ε_mount) of both muscles at x = 0 (m).
+
+        Parameters
+        ----------
+        eps_mount
+            Contraction of each muscle at mid stroke (dimensionless).
+        """
         em = self.parameter_vector()[2] if eps_mount is None else eps_mount
         return float(self.law.rest_length * (1 - em))
 
     # -- model ---------------------------------------------------------------------------
     def initial_state(self, x0: float, v0: float, u0: np.ndarray, p: Sym | np.ndarray) -> Sym:
-        """Pressures at rest at the first command: p_i(0) = p_ic(0) (Pa)."""
+        """Pressures at rest at the first command: p_i(0) = p_ic(0) (Pa).
+
+        Parameters
+        ----------
+        x0
+            Stroke at t = 0 (m).
+        v0
+            Stroke velocity at t = 0 (m/s).
+        u0
+            Input at t = 0 (units of :attr:`inputs`).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return ca.vertcat(u0[0], u0[1])
 
     def dynamics(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """First-order pressure dynamics dp_i/dt = (p_ic − p_i)/τ (Pa/s)."""
+        """First-order pressure dynamics dp_i/dt = (p_ic − p_i)/τ (Pa/s).
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return (ca.vertcat(u[0], u[1]) - ca.vertcat(s[0], s[1])) / p[0]
 
     def force(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """Element force F(p1, ε1) − F(p2, ε2) (N, tension positive) at the actual pressures."""
+        """Element force F(p1, ε1) − F(p2, ε2) (N, tension positive) at the actual pressures.
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         e1, e2 = self.contractions(x, p[2])
         return self.law.force(s[0], e1) - self.law.force(s[1], e2)
 
@@ -571,7 +645,21 @@ class MusclePair(ControlElement):
         return self._inverse_function(f_desired, x, p[1], p[2])
 
     def inverse(self, f_desired: Sym, s: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """Pressure commands [p0 + Δp, p0 − Δp] (Pa) before saturation (static law)."""
+        """Pressure commands [p0 + Δp, p0 − Δp] (Pa) before saturation (static law).
+
+        Parameters
+        ----------
+        f_desired
+            Desired element force (N, tension positive).
+        s
+            Internal state (column, units of :attr:`states`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         dp = self.pressure_difference(f_desired, x, p)
         return ca.vertcat(p[1] + dp, p[1] - dp)
 

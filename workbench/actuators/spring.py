@@ -103,17 +103,71 @@ class AdjustableSpring(ControlElement):
         return ()
 
     def initial_state(self, x0: float, v0: float, u0: np.ndarray, p: Sym | np.ndarray) -> Sym:
-        """The empty state."""
+        """The empty state.
+
+        Parameters
+        ----------
+        x0
+            Stroke at t = 0 (m).
+        v0
+            Stroke velocity at t = 0 (m/s).
+        u0
+            Input at t = 0 (units of :attr:`inputs`).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return ca.DM.zeros(0, 1)
 
     def dynamics(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """No dynamics (an empty derivative)."""
+        """No dynamics (an empty derivative).
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return ca.DM.zeros(0, 1)
 
     def force(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """Element force k(u) x (N, tension positive) at stroke ``x`` (m)."""
+        """Element force k(u) x (N, tension positive) at stroke ``x`` (m).
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return self._stiffness_force(u[0], x)
 
     def inverse(self, f_desired: Sym, s: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """Stiffness (N/m) giving ``f_desired`` (N) at stroke ``x`` (m), before rule and limits."""
+        """Stiffness (N/m) giving ``f_desired`` (N) at stroke ``x`` (m), before rule and limits.
+
+        Parameters
+        ----------
+        f_desired
+            Desired element force (N, tension positive).
+        s
+            Internal state (column, units of :attr:`states`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return self._inverse_fn(f_desired, x)

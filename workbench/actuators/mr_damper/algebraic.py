@@ -113,7 +113,17 @@ class AlgebraicDamper(ControlElement):
         return p[self._index[name]]
 
     def law(self, quantity: str, p: Any, current: Any) -> Any:
-        """``c`` (N s/m) or ``alpha`` (N) at a current (A)."""
+        """``c`` (N s/m) or ``alpha`` (N) at a current (A).
+
+        Parameters
+        ----------
+        quantity
+            Name of the current-dependent quantity (e.g. ``alpha``, ``c``).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        current
+            Coil current (A).
+        """
         if quantity == "c":
             return self._p(p, "c_0") + self._p(p, "c_1") * current
         if quantity == "alpha":
@@ -121,7 +131,15 @@ class AlgebraicDamper(ControlElement):
         raise InputError(f"mr_tanh has no law {quantity!r}; expected 'c' or 'alpha'")
 
     def admissible(self, p: Any, current: Any) -> Any:
-        """Quantities that must not be negative at a current (A): c(i), α(i)."""
+        """Quantities that must not be negative at a current (A): c(i), α(i).
+
+        Parameters
+        ----------
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        current
+            Coil current (A).
+        """
         return ca.vertcat(self.law("c", p, current), self.law("alpha", p, current))
 
     def constant_input_form(self, fixed: dict[str, float] | None = None) -> ConstantInputForm:
@@ -167,24 +185,80 @@ class AlgebraicDamper(ControlElement):
         )
 
     def force_at(self, current: Any, s: Any, x: Any, v: Any, p: Any) -> Any:
-        """Element force (N) at a given (effective) current (A)."""
+        """Element force (N) at a given (effective) current (A).
+
+        Parameters
+        ----------
+        current
+            Coil current (A).
+        s
+            Internal state (column, units of :attr:`states`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         form = self.constant_input_form()
         phi = form.feature(s, x, v, form.rho_dyn(p, current))
         return form.output(phi, x, v, form.rho_out(p, current))
 
     def initial_state(self, x0: float, v0: float, u0: np.ndarray, p: Sym | np.ndarray) -> Sym:
-        """Empty, or ``i_eff = u0`` with a coil lag."""
+        """Empty, or ``i_eff = u0`` with a coil lag.
+
+        Parameters
+        ----------
+        x0
+            Stroke at t = 0 (m).
+        v0
+            Stroke velocity at t = 0 (m/s).
+        u0
+            Input at t = 0 (units of :attr:`inputs`).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         if not self.coil_lag:
             return ca.DM(0, 1)
         u = ca.DM(u0) if not isinstance(u0, ca.SX | ca.MX) else u0
         return u[0]
 
     def dynamics(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
+        """Time derivative of the internal state, ``ds/dt``.
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         if not self.coil_lag:
             return ca.SX(0, 1) if not isinstance(u, ca.MX) else ca.MX(0, 1)
         return (u[0] - s[0]) / self._p(p, "tau_coil")
 
     def force(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
+        """Element force (N, element convention, positive in tension).
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         i = s[0] if self.coil_lag else u[0]
         return self.force_at(i, s, x, v, p)
 
@@ -238,4 +312,19 @@ class AlgebraicDamper(ControlElement):
         return convex_start_tanh(self, p, free, records, masks, list(weights), lower, upper)
 
     def inverse(self, f_desired: Sym, s: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
+        """Input that realises the desired element force, before any rule or limit.
+
+        Parameters
+        ----------
+        f_desired
+            Desired element force (N, tension positive).
+        s
+            Internal state (column, units of :attr:`states`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return self._inverse_fn(f_desired, s, x, v, p)

@@ -236,7 +236,15 @@ class BoucWenDamper(ControlElement):
         )
 
     def admissible_scale(self, p: Any, current: Any) -> Any:
-        """Typical magnitudes of :meth:`admissible` (same order), for scaling."""
+        """Typical magnitudes of :meth:`admissible` (same order), for scaling.
+
+        Parameters
+        ----------
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        current
+            Coil current (A).
+        """
         if not self.separate_gamma:
             return ca.fabs(self.admissible(p, current))
         bg = ca.fabs(self.law("beta", p, current)) + ca.fabs(self.law("gamma", p, current))
@@ -392,7 +400,21 @@ class BoucWenDamper(ControlElement):
         return s[0:2]
 
     def force_at(self, current: Any, s: Any, x: Any, v: Any, p: Any) -> Any:
-        """Element force (N) with the law evaluated at a given (effective) current (A)."""
+        """Element force (N) with the law evaluated at a given (effective) current (A).
+
+        Parameters
+        ----------
+        current
+            Coil current (A).
+        s
+            Internal state (column, units of :attr:`states`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         form = self.constant_input_form()
         rho = form.rho_dyn(p, current)
         phi = form.feature(s, x, v, rho)
@@ -400,7 +422,19 @@ class BoucWenDamper(ControlElement):
 
     # -- ControlElement -------------------------------------------------------------------
     def initial_state(self, x0: float, v0: float, u0: np.ndarray, p: Sym | np.ndarray) -> Sym:
-        """``y = x0``, ``z = 0`` (docs/science.md §5) and, with a lag, ``i_eff = u0``."""
+        """``y = x0``, ``z = 0`` (docs/science.md §5) and, with a lag, ``i_eff = u0``.
+
+        Parameters
+        ----------
+        x0
+            Stroke at t = 0 (m).
+        v0
+            Stroke velocity at t = 0 (m/s).
+        u0
+            Input at t = 0 (units of :attr:`inputs`).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         u = ca.DM(u0) if not isinstance(u0, ca.SX | ca.MX) else u0
         parts = [x0, 0 * x0]
         if self.coil_lag:
@@ -408,6 +442,21 @@ class BoucWenDamper(ControlElement):
         return ca.vertcat(*parts)
 
     def dynamics(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
+        """Time derivative of the internal state, ``ds/dt``.
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         form = self.constant_input_form()
         i = self._current(s, u)
         # the hysteresis sees (y, z) only: with a coil lag, i_eff is the last state
@@ -417,6 +466,21 @@ class BoucWenDamper(ControlElement):
         return core
 
     def force(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
+        """Element force (N, element convention, positive in tension).
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return self.force_at(self._current(s, u), self._mechanical(s), x, v, p)
 
     def _build_inverse(self) -> ca.Function:
@@ -517,4 +581,19 @@ class BoucWenDamper(ControlElement):
         )
 
     def inverse(self, f_desired: Sym, s: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
+        """Input that realises the desired element force, before any rule or limit.
+
+        Parameters
+        ----------
+        f_desired
+            Desired element force (N, tension positive).
+        s
+            Internal state (column, units of :attr:`states`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return self._inverse_fn(f_desired, s, x, v, p)

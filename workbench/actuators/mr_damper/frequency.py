@@ -86,6 +86,23 @@ def working_point_state(
     the input held at ``bias``, integrated by :func:`rk4_step` (sub-step ``step``, s),
     so the stroke ends at ``stroke`` (m).
 
+    Parameters
+    ----------
+    element
+        The element to fit.
+    p
+        Parameter vector (SI), in the order of :attr:`parameters`.
+    bias
+        Input held during the sliding (A for a damper).
+    velocity
+        Stroke velocity of the sliding (m/s).
+    stroke
+        Stroke at the end of the sliding (m).
+    settle
+        Sliding time (s).
+    step
+        RK4 sub-step (s).
+
     Returns
     -------
     numpy.ndarray

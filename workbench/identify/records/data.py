@@ -193,11 +193,28 @@ def _read_plain(study: RecordStudy, path: Path) -> tuple[Any, ...]:
 
 
 def load_records(study: RecordStudy) -> tuple[MeasuredRecord, ...]:
-    """Read all records of a study (see :func:`load_record`)."""
+    """Read all records of a study (see :func:`load_record`).
+
+    Parameters
+    ----------
+    study
+        A record-based study.
+    """
     return tuple(load_record(study, spec) for spec in study.records)
 
 
 def record_mask(rec: MeasuredRecord, warmup: float, source: str | None = None) -> np.ndarray:
+    """The evaluated samples of a record: those after the warm-up (at least 3).
+
+    Parameters
+    ----------
+    rec
+        A measured record.
+    warmup
+        Seconds (s) at the record's start left out.
+    source
+        File name for error messages.
+    """
     mask = rec.t >= rec.t[0] + warmup - 1e-12
     if mask.sum() < 3:
         raise InputError(

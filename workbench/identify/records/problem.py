@@ -42,7 +42,13 @@ class FitSetup:
 
     def full(self, theta: Any) -> list[Any]:
         """Full parameter vector (SI) from the scaled free parameters θ, as a list whose
-        fixed entries are plain floats (so the model can drop what they switch off)."""
+        fixed entries are plain floats (so the model can drop what they switch off).
+
+        Parameters
+        ----------
+        theta
+            Scaled free parameters θ = p/scale (dimensionless).
+        """
         entries: list[Any] = []
         k = 0
         for idx in range(len(self.names)):
@@ -61,9 +67,23 @@ class FitSetup:
         }
 
     def theta_of(self, p: np.ndarray) -> np.ndarray:
+        """Scaled free parameters θ of a full parameter vector (SI).
+
+        Parameters
+        ----------
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
         return np.array([p[i] for i in self.free]) / self.scale
 
     def p_of(self, theta: np.ndarray) -> np.ndarray:
+        """Full parameter vector (SI) of scaled free parameters θ.
+
+        Parameters
+        ----------
+        theta
+            Scaled free parameters θ = p/scale (dimensionless).
+        """
         p = self.fixed_values.copy()
         for k, i in enumerate(self.free):
             p[i] = theta[k] * self.scale[k]
@@ -73,8 +93,25 @@ class FitSetup:
 def setup_fit(
     element: ControlElement, model: str, options: FitOptions, src: str, driven: bool = False
 ) -> FitSetup:
-    """``driven``: the fit records carry a varying input, which identifies the driver's
-    lag, so ``tau_coil`` is released from the default fixed set."""
+    """The parameter bookkeeping of a fit: which parameters are free, their start values
+    (the study's ``fixed`` and ``start``, rescaled by :meth:`ControlElement.rescale_start`,
+    clipped to the bounds), bounds and scales. With ``driven`` (the fit records carry a
+    varying input, which identifies the driver's lag) ``tau_coil`` is released from the
+    default fixed set.
+
+    Parameters
+    ----------
+    element
+        The element to fit.
+    model
+        Model name (a key of :data:`MODELS`).
+    options
+        Fit options (bounds, fixed, start, free).
+    src
+        File name for error messages.
+    driven
+        Whether the fit records carry a varying input (releases ``tau_coil``).
+    """
     names = element.parameter_names
     params = {q.name: q for q in element.parameters}
     defaults = {n: v for n, v in DEFAULT_FIXED.get(model, {}).items() if n in names}
@@ -250,6 +287,15 @@ class FitProblem:
         return ca.vertcat(*residual_parts), jac_parts
 
     def solver(self, max_iter: int, tol: float) -> ca.Function:
+        """An Ipopt solver of the NLP with the Gauss–Newton Hessian.
+
+        Parameters
+        ----------
+        max_iter
+            Ipopt iteration limit.
+        tol
+            Ipopt tolerance (scaled problem).
+        """
         opts = {
             "grad_f": self.grad_f,
             "hess_lag": self.hess_lag,
@@ -269,6 +315,13 @@ class FitProblem:
         return ca.nlpsol("fit", "ipopt", nlp, opts)
 
     def objective(self, theta: np.ndarray) -> float:
+        """The objective ½ Σ NRMSE² at θ.
+
+        Parameters
+        ----------
+        theta
+            Scaled free parameters θ = p/scale (dimensionless).
+        """
         r = np.array(self.residual(theta)).ravel()
         return 0.5 * float(r @ r)
 

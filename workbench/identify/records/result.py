@@ -160,15 +160,33 @@ class IdentificationResult:
     spec: dict[str, Any]
 
     def mean_nrmse(self, role: str | None = None) -> float | None:
-        """Mean NRMSE of the fitted model over the records of a role (None: all)."""
+        """Mean NRMSE of the fitted model over the records of a role (None: all).
+
+        Parameters
+        ----------
+        role
+            ``"fit"`` or ``"validate"``; None: all records.
+        """
         return _mean([r.nrmse for r in self.records if role in (None, r.role)])
 
     def reference_mean_nrmse(self, role: str | None = None) -> float | None:
-        """Mean NRMSE of the published fit over the records of a role (None: all)."""
+        """Mean NRMSE of the published fit over the records of a role (None: all).
+
+        Parameters
+        ----------
+        role
+            ``"fit"`` or ``"validate"``; None: all records.
+        """
         return _mean([r.nrmse_reference for r in self.records if role in (None, r.role)])
 
     def reference_mean_nrmse_same_input(self, role: str | None = None) -> float | None:
-        """Mean NRMSE of the published fit driven by the model's own input."""
+        """Mean NRMSE of the published fit driven by the model's own input.
+
+        Parameters
+        ----------
+        role
+            ``"fit"`` or ``"validate"``; None: all records.
+        """
         return _mean([r.nrmse_reference_same_input for r in self.records if role in (None, r.role)])
 
     def to_json(self) -> dict[str, Any]:

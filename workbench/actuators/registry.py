@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from workbench.actuators.base import ControlElement
+from workbench.actuators.mr_damper import AlgebraicDamper, BoucWenDamper
+from workbench.actuators.muscle import MuscleForceLaw, MusclePair
 from workbench.errors import InputError
 
 __all__ = ["load_element", "MR_MODELS", "MUSCLE_MODELS"]
@@ -66,8 +68,6 @@ def load_element(path: str | Path, options: dict[str, Any] | None = None) -> Con
     model = data["model"]
     opts = dict(options or {})
     if model in MR_MODELS:
-        from workbench.actuators.mr_damper import AlgebraicDamper, BoucWenDamper
-
         cls = BoucWenDamper if model == "bouc_wen_modified" else AlgebraicDamper
         kwargs = dict(data.get("model_options") or {})
         if "current_max" in opts:
@@ -89,8 +89,6 @@ def load_element(path: str | Path, options: dict[str, Any] | None = None) -> Con
         except TypeError as err:
             raise InputError(f"model options do not fit {model!r}: {err}", str(path)) from None
     if model in MUSCLE_MODELS:
-        from workbench.actuators.muscle import MuscleForceLaw, MusclePair
-
         law = MuscleForceLaw.from_json(path)
         values: dict[str, float] = {}
         if "tau" in opts:

@@ -19,11 +19,18 @@ constant coil current. Record-based identification
 :meth:`dynamics` and :meth:`force` are built from the very same functions, so there is
 one model.
 
-The module also holds the hysteresis integrator shared by the dampers, the fit and the
+The package also holds the hysteresis integrator shared by the dampers, the fit and the
 tests (the Noël–Schoukens benchmark): :func:`bouc_wen_rate`, the generic Bouc–Wen rate,
 and :func:`rk4_step`, fixed-step RK4 sub-steps within one sample with the exogenous
 signals interpolated linearly; and :func:`frequency_response`, the small-signal gain from
 input to force at a stated working point (paper Fig. 6).
+
+Modules: :mod:`~workbench.actuators.mr_damper.laws` (current laws, published values,
+the Bouc–Wen rate, RK4, :class:`ConstantInputForm`),
+:mod:`~workbench.actuators.mr_damper.bouc_wen`,
+:mod:`~workbench.actuators.mr_damper.algebraic` (the two elements, with their inverse
+models), :mod:`~workbench.actuators.mr_damper.convex` (their convex fit starts) and
+:mod:`~workbench.actuators.mr_damper.frequency` (the frequency response).
 """
 
 from workbench.actuators.mr_damper.algebraic import AlgebraicDamper

@@ -59,7 +59,7 @@ log = logging.getLogger(__package__)
 
 
 def _versions() -> dict[str, str]:
-    import scipy
+    import scipy  # heavy third-party library, imported only for the version string
 
     return {
         "python": platform.python_version(),

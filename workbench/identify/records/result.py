@@ -284,7 +284,7 @@ class IdentificationResult:
 
 
 def _plot_loops(result: IdentificationResult, path: Path) -> None:
-    import matplotlib
+    import matplotlib  # heavy third-party library, imported only when a figure is drawn
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -323,7 +323,7 @@ def _plot_loops(result: IdentificationResult, path: Path) -> None:
 
 
 def _plot_frequency_response(fr: FrequencyResponse, path: Path) -> None:
-    import matplotlib
+    import matplotlib  # heavy third-party library, imported only when a figure is drawn
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

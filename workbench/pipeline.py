@@ -28,6 +28,7 @@ from workbench.compare import write_run_report
 from workbench.errors import InputError, SolverError
 from workbench.identify import identify_study, install_fit
 from workbench.outputs import versions, write_json
+from workbench.provenance import read_provenance
 from workbench.report import write_evaluation, write_front
 from workbench.studies import Design, load_design
 
@@ -228,7 +229,7 @@ def refit_elements(
         raise InputError("--refit: the design has no fitted element to refit", str(design.path))
     for k, path in enumerate(files, start=1):
         try:
-            study_name = json.loads(path.read_text()).get("source_study")
+            study_name = read_provenance(json.loads(path.read_text()))["study"]
         except (OSError, ValueError) as err:
             raise InputError(f"--refit: cannot read the element file: {err}", str(path)) from None
         if not study_name:

@@ -24,8 +24,9 @@ the stroke velocity (damper); otherwise the input goes to its minimum.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -118,6 +119,11 @@ class ControlElement(ABC):
         The parameters with units and bounds.
     values
         Current parameter values by name (SI units); defaults to the nominals.
+
+    Parameters
+    ----------
+    values
+        Parameter values by name (SI units); missing names take their nominals.
     """
 
     name: str = ""
@@ -182,13 +188,40 @@ class ControlElement(ABC):
 
     @abstractmethod
     def force(self, s: Sym, u: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
-        """Element force (N, element convention, positive in tension)."""
+        """Element force (N, element convention, positive in tension).
+
+        Parameters
+        ----------
+        s
+            Internal state (column, units of :attr:`states`).
+        u
+            Command input (column, units of :attr:`inputs`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
 
     @abstractmethod
     def inverse(self, f_desired: Sym, s: Sym, x: Sym, v: Sym, p: Sym) -> Sym:
         """Input that realises the desired element force, before any rule or limit.
 
         Derived symbolically from :meth:`force` where the law allows it.
+
+        Parameters
+        ----------
+        f_desired
+            Desired element force (N, tension positive).
+        s
+            Internal state (column, units of :attr:`states`).
+        x
+            Stroke (m).
+        v
+            Stroke velocity (m/s).
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
         """
 
     # -- shared machinery --------------------------------------------------------------
@@ -218,6 +251,62 @@ class ControlElement(ABC):
             merged.update(values)
         return np.array([float(merged[n]) for n in self.parameter_names])
 
+    # -- fitting hooks (record-based identification, workbench.identify.records) -------
+    def rescale_start(self, values: np.ndarray, given: set[str]) -> None:
+        """Adjust a fit's start vector in place where one start value implies others.
+
+        The default does nothing; the Bouc–Wen damper rescales β, γ for an exponent n
+        other than the nominal one.
+
+        Parameters
+        ----------
+        values
+            Full start vector (SI), in :attr:`parameters` order.
+        given
+            Names whose start (or fixed value) the study gives; these stay as given.
+        """
+        return None
+
+    def convex_start(
+        self,
+        p: np.ndarray,
+        free: set[str],
+        records: Sequence[Any],
+        masks: Sequence[np.ndarray],
+        substeps: Sequence[int],
+        weights: Sequence[float],
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> np.ndarray | None:
+        """Convex initial guess of a record fit, or None when the model has none.
+
+        The default has none; the MR dampers form one by bounded least squares.
+
+        Parameters
+        ----------
+        p
+            Full parameter vector (SI) to start from.
+        free
+            Names of the free parameters (the others keep their values in ``p``).
+        records
+            Fit records (``t`` in s, ``x`` in m, ``v`` in m/s, ``force`` in N,
+            constant ``current``).
+        masks
+            Evaluated samples of each record (boolean arrays).
+        substeps
+            RK4 sub-steps per sample of each record.
+        weights
+            Weight of each record's residual, 1/‖F − mean F‖₂ (1/N).
+        lower, upper
+            Full-vector bounds (SI).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            Full parameter vector, or None.
+        """
+        return None
+
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper input limits as vectors."""
         return (
@@ -226,7 +315,13 @@ class ControlElement(ABC):
         )
 
     def saturate(self, u: Sym) -> Sym:
-        """Clip an input to its physical limits."""
+        """Clip an input to its physical limits.
+
+        Parameters
+        ----------
+        u
+            Command input (column, units of :attr:`inputs`).
+        """
         lo, hi = self.input_bounds()
         return ca.fmin(ca.fmax(u, ca.DM(lo)), ca.DM(hi))
 
@@ -298,10 +393,22 @@ class ControlElement(ABC):
 
 
 def force_on_mass(element_force_n: Sym | float) -> Sym | float:
-    """Force on mass 1 (the paper's F_a, N) from the element force (N, tension +)."""
+    """Force on mass 1 (the paper's F_a, N) from the element force (N, tension +).
+
+    Parameters
+    ----------
+    element_force_n
+        Element force (N, tension positive).
+    """
     return -element_force_n
 
 
 def element_force(force_on_mass_n: Sym | float) -> Sym | float:
-    """Element force (N, tension +) that puts ``force_on_mass_n`` (N) on mass 1."""
+    """Element force (N, tension +) that puts ``force_on_mass_n`` (N) on mass 1.
+
+    Parameters
+    ----------
+    force_on_mass_n
+        Force on mass 1 (N).
+    """
     return -force_on_mass_n

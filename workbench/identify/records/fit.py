@@ -1,0 +1,398 @@
+"""The record fit: starts, Ipopt, uncertainty and the evaluation on every record
+(docs/science.md §5)."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from workbench.actuators.base import ControlElement
+from workbench.actuators.mr_damper import (
+    BoucWenDamper,
+    FrequencyResponse,
+    frequency_response,
+    published_utfsm_parameters,
+)
+from workbench.errors import InputError
+from workbench.identify.records.data import (
+    MeasuredRecord,
+    _input_varies,
+    load_records,
+    nrmse,
+    record_currents,
+    record_mask,
+)
+from workbench.identify.records.problem import (
+    FitProblem,
+    FitSetup,
+    gauss_newton_covariance,
+    setup_fit,
+)
+from workbench.identify.records.result import (
+    IdentificationResult,
+    RecordFit,
+)
+from workbench.identify.records.simulation import (
+    _kappa_bound,
+    record_substeps,
+    simulate_force,
+)
+from workbench.identify.records.starts import draw_starts, screen_starts
+from workbench.identify.records.study import (
+    FitOptions,
+    RecordStudy,
+    load_study,
+    make_element,
+)
+
+# -- the fit ---------------------------------------------------------------------------------
+#: the package's logger, as before the module became a package
+log = logging.getLogger(__package__)
+
+
+def _versions() -> dict[str, str]:
+    import scipy  # heavy third-party library, imported only for the version string
+
+    return {
+        "python": platform.python_version(),
+        "casadi": ca.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+    }
+
+
+def _reference_element(study: RecordStudy) -> tuple[BoucWenDamper, np.ndarray] | None:
+    if not study.options.reference:
+        return None
+    current_max = float(study.options.model_options.get("current_max", 1.0))
+    ref = BoucWenDamper(current_max=current_max)
+    return ref, ref.parameter_vector(published_utfsm_parameters())
+
+
+def fit_records(
+    study: RecordStudy,
+    records: Sequence[MeasuredRecord] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> IdentificationResult:
+    """Fit a study's model to its fit records and evaluate it on all records.
+
+    Parameters
+    ----------
+    study
+        A study from :func:`load_study`.
+    records
+        Its records, if already loaded (default: read them).
+    progress
+        Called with one-line progress messages (default: ``logging`` at INFO).
+
+    Returns
+    -------
+    IdentificationResult
+        Also when Ipopt did not converge (then ``converged`` is False).
+
+    Raises
+    ------
+    InputError
+        When the fit records have no more evaluated samples than free parameters.
+    """
+    say = progress or log.info
+    t_start = time.perf_counter()
+    src = str(study.path)
+    opts = study.options
+    recs = tuple(records) if records is not None else load_records(study)
+    element = make_element(study.model, opts.model_options, src)
+    setup, masks, threads, fit_idx, substeps_all = _prepare(study, recs, element)
+    fit_recs = [recs[k] for k in fit_idx]
+    fit_masks = [masks[k] for k in fit_idx]
+    fit_sub = [substeps_all[k] for k in fit_idx]
+    say(
+        f"{study.name}: {study.model}, {len(fit_recs)} fit and {len(recs) - len(fit_recs)} "
+        f"validation records, {len(setup.free)} free parameters"
+    )
+    other_currents = [i for r in recs if r.role != "fit" for i in record_currents(r)]
+    problem = FitProblem(setup, fit_recs, fit_masks, fit_sub, opts, threads, other_currents)
+    starts = draw_starts(problem, setup, element, fit_recs, fit_masks, fit_sub, opts, say)
+    best, summaries = screen_starts(problem, setup, starts, opts, say)
+    say(f"continuing from start {best[3] + 1} ({best[2]})")
+    theta, objective, kept, stats = _final_run(problem, setup, best, opts)
+    status = str(stats["return_status"])
+    converged = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    p_fit = setup.p_of(theta)
+    say(f"Ipopt: {status} after {stats['iter_count']} iterations, objective {objective:.6f}")
+    se = _standard_errors(problem, setup, theta, fit_masks, say)
+    fits, halving, ref_info = _evaluate(
+        study, element, p_fit, recs, masks, substeps_all, setup, threads
+    )
+    fr = _frequency_response(element, p_fit, say)
+    elapsed = time.perf_counter() - t_start
+    integrator = _integrator_info(element, recs, substeps_all, opts, setup, halving, problem, kept)
+    result = IdentificationResult(
+        **_identity(study, element, setup, p_fit, status, converged),
+        standard_errors=se,
+        records=tuple(fits),
+        objective=objective,
+        iterations=int(stats["iter_count"]),
+        elapsed_s=elapsed,
+        starts=tuple(summaries),
+        integrator=integrator,
+        reference=ref_info,
+        frequency_response=fr,
+        warmup=opts.warmup,
+        spec={"study": study.to_json(), "versions": _versions()},
+    )
+    say(
+        f"{study.name}: mean NRMSE fit {_fmt(result.mean_nrmse('fit'))}, validate "
+        f"{_fmt(result.mean_nrmse('validate'))}; published fit "
+        f"{_fmt(result.reference_mean_nrmse('fit'))} / "
+        f"{_fmt(result.reference_mean_nrmse('validate'))} ({elapsed:.1f} s)"
+    )
+    return result
+
+
+def _frequency_response(
+    element: ControlElement, p_fit: np.ndarray, say: Callable[[str], None]
+) -> FrequencyResponse | None:
+    """The fitted element's input → force response, or None when it fails."""
+    try:
+        return frequency_response(element, p_fit)
+    except (RuntimeError, np.linalg.LinAlgError) as exc:
+        say(f"frequency response failed: {exc}")
+        return None
+
+
+def _identity(
+    study: RecordStudy,
+    element: ControlElement,
+    setup: FitSetup,
+    p_fit: np.ndarray,
+    status: str,
+    converged: bool,
+) -> dict[str, Any]:
+    """The result's study, model, status and parameter entries."""
+    names = setup.names
+    return {
+        "study": study.name,
+        "study_path": str(study.path),
+        "model": study.model,
+        "model_options": element.options(),  # type: ignore[attr-defined]
+        "status": status,
+        "converged": converged,
+        "parameters": dict(zip(names, map(float, p_fit), strict=True)),
+        "units": {q.name: q.unit for q in element.parameters},
+        "fixed": tuple(n for k, n in enumerate(names) if k not in setup.free),
+    }
+
+
+def _prepare(
+    study: RecordStudy, recs: Sequence[MeasuredRecord], element: ControlElement
+) -> tuple[FitSetup, list[np.ndarray], int, list[int], list[int]]:
+    """Setup, evaluated samples, threads, indices of the fit records and sub-steps of
+    every record; refuses fit records with no more samples than free parameters."""
+    src = str(study.path)
+    opts = study.options
+    driven = any(_input_varies(r) for r in recs if r.role == "fit")
+    setup = setup_fit(element, study.model, opts, src, driven)
+    masks = [record_mask(r, opts.warmup, src) for r in recs]
+    threads = opts.threads or os.cpu_count() or 1
+    fit_idx = [k for k, r in enumerate(recs) if r.role == "fit"]
+    n_fit = int(sum(np.count_nonzero(masks[k]) for k in fit_idx))
+    if n_fit <= len(setup.free):
+        # as many parameters as samples: any fit is exact and its standard errors are 0
+        raise InputError(
+            f"the fit records have {n_fit} evaluated samples (warm-up {opts.warmup:g} s left "
+            f"out) for {len(setup.free)} free parameters; expected more samples than "
+            "free parameters (longer records, a shorter warm-up, or fewer free parameters)",
+            src,
+        )
+    substeps_all = [record_substeps(element, r, opts, setup.fixed_values) for r in recs]
+    return setup, masks, threads, fit_idx, substeps_all
+
+
+def _final_run(
+    problem: FitProblem,
+    setup: FitSetup,
+    best: tuple[float, np.ndarray, str, int],
+    opts: FitOptions,
+) -> tuple[np.ndarray, float, str, dict[str, Any]]:
+    """Ipopt to convergence from the best screened start; θ, objective, which point was
+    kept, and Ipopt's statistics."""
+    lbx = setup.lower / setup.scale
+    ubx = setup.upper / setup.scale
+    solver = problem.solver(opts.max_iter, opts.tol)
+    sol = solver(x0=best[1], lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
+    stats = solver.stats()
+    theta = np.array(sol["x"]).ravel()
+    objective = problem.objective(theta)
+    kept = "final Ipopt iterate"
+    if not objective <= best[0] and np.isfinite(best[0]):
+        # Ipopt may end (e.g. at its iteration limit) worse than where it started: keep
+        # the best point seen; the status still says how the final run ended
+        theta, objective, kept = best[1], best[0], f"screened point of start {best[3] + 1}"
+    return theta, objective, kept, stats
+
+
+def _standard_errors(
+    problem: FitProblem,
+    setup: FitSetup,
+    theta: np.ndarray,
+    fit_masks: Sequence[np.ndarray],
+    say: Callable[[str], None],
+) -> dict[str, float | None]:
+    """Standard errors (SI) from the Gauss–Newton covariance with one residual variance
+    per record; None for fixed parameters (all None when r or J is not finite)."""
+    r, jac = problem.cache.residuals(theta)
+    names = setup.names
+    se: dict[str, float | None] = {n: None for n in names}
+    if np.all(np.isfinite(r)) and np.all(np.isfinite(jac)):
+        cov = gauss_newton_covariance(r, jac, [int(m.sum()) for m in fit_masks])
+        se_theta = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        for k, idx in enumerate(setup.free):
+            se[names[idx]] = float(se_theta[k] * setup.scale[k])
+    else:
+        say("no standard errors: the residuals or their Jacobian are not finite")
+    return se
+
+
+def _reference_forces(
+    study: RecordStudy, recs: Sequence[MeasuredRecord], threads: int
+) -> tuple[list[np.ndarray | None], list[np.ndarray | None], dict[str, Any] | None]:
+    """The published fit along the records as given and on the model's own input."""
+    opts = study.options
+    ref = _reference_element(study)
+    f_ref: list[np.ndarray | None] = [None] * len(recs)
+    f_ref_same: list[np.ndarray | None] = [None] * len(recs)
+    if ref is None:
+        return f_ref, f_ref_same, None
+    ref_el, ref_p = ref
+    ref_sub = [record_substeps(ref_el, r, opts, ref_p) for r in recs]
+    f_ref_same = list(simulate_force(ref_el, ref_p, recs, ref_sub, threads))
+    as_given = [r if r.v_column is None else dataclasses.replace(r, v=r.v_column) for r in recs]
+    if any(a.v is not r.v for a, r in zip(as_given, recs, strict=True)):
+        ref_sub = [record_substeps(ref_el, r, opts, ref_p) for r in as_given]
+        f_ref = list(simulate_force(ref_el, ref_p, as_given, ref_sub, threads))
+    else:
+        f_ref = f_ref_same
+    ref_info = {
+        "name": "published UTFSM fit (docs/science.md §5), SI",
+        "model": ref_el.name,
+        "parameters": dict(zip(ref_el.parameter_names, map(float, ref_p), strict=True)),
+    }
+    return f_ref, f_ref_same, ref_info
+
+
+def _evaluate(
+    study: RecordStudy,
+    element: ControlElement,
+    p_fit: np.ndarray,
+    recs: Sequence[MeasuredRecord],
+    masks: Sequence[np.ndarray],
+    substeps_all: Sequence[int],
+    setup: FitSetup,
+    threads: int,
+) -> tuple[list[RecordFit], float, dict[str, Any] | None]:
+    """Evaluation on every record (and at doubled sub-steps), with the published
+    reference by the same code: the record fits, the step-halving change, the reference."""
+    fixed = setup.fixed
+    f_model = simulate_force(element, p_fit, recs, substeps_all, threads, fixed)
+    f_half = simulate_force(element, p_fit, recs, [2 * m for m in substeps_all], threads, fixed)
+    f_ref, f_ref_same, ref_info = _reference_forces(study, recs, threads)
+    fits, halving = [], 0.0
+    for k, rec in enumerate(recs):
+        m = masks[k]
+        e = nrmse(f_model[k][m], rec.force[m])
+        halving = max(halving, abs(e - nrmse(f_half[k][m], rec.force[m])))
+        e_ref = nrmse(f_ref[k][m], rec.force[m]) if f_ref[k] is not None else None
+        e_same = nrmse(f_ref_same[k][m], rec.force[m]) if f_ref_same[k] is not None else None
+        fits.append(
+            RecordFit(
+                rec.file,
+                rec.role,
+                rec.current,
+                e,
+                e_ref,
+                e_same,
+                int(m.sum()),
+                float(rec.t[-1] - rec.t[0]),
+                substeps_all[k],
+                rec.t,
+                rec.x,
+                rec.v,
+                rec.force,
+                f_model[k],
+                f_ref[k],
+                u=rec.u,
+                signals=rec.signals,
+            )
+        )
+    return fits, halving, ref_info
+
+
+def _integrator_info(
+    element: ControlElement,
+    recs: Sequence[MeasuredRecord],
+    substeps_all: Sequence[int],
+    opts: FitOptions,
+    setup: FitSetup,
+    halving: float,
+    problem: FitProblem,
+    kept: str,
+) -> dict[str, Any]:
+    """The result's ``integrator`` entry: scheme, sub-steps, κ bounds, step halving."""
+    scheme = (
+        "RK4 sub-steps per sample, stroke and velocity interpolated linearly"
+        if element.states
+        else "algebraic (no state)"
+    )
+    if any(r.u is not None for r in recs):
+        scheme += (
+            "; input u held over each sample (zero-order hold: u_k over [t_k, t_k+1)) and "
+            "fed through the element's driver dynamics"
+        )
+
+    def kappa_of(rec: MeasuredRecord) -> float | None:
+        vals = [_kappa_bound(element, i, opts, setup.fixed_values) for i in record_currents(rec)]
+        return max((v for v in vals if v is not None), default=None)
+
+    return {
+        "scheme": scheme,
+        "substeps": {rec.file: m for rec, m in zip(recs, substeps_all, strict=True)},
+        "kappa_margin": opts.kappa_margin,
+        "kappa_bound_1_m": {rec.file: kappa_of(rec) for rec in recs},
+        "stability_factor": opts.stability_factor,
+        "max_substep_s": opts.max_substep,
+        "step_halving_max_change": halving,
+        "gauss_newton_evaluations": problem.cache.evaluations,
+        "result_from": kept,
+    }
+
+
+def _fmt(v: float | None) -> str:
+    return "–" if v is None else f"{v:.4f}"
+
+
+def run_study(
+    path: str | os.PathLike[str],
+    data_root: str | os.PathLike[str] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> IdentificationResult:
+    """Load a record-based study, read its records and fit (no files written).
+
+    Parameters
+    ----------
+    path
+        The study file (TOML).
+    data_root
+        Folder of the records, overriding the study's ``data_root``.
+    progress
+        Called with progress messages.
+    """
+    study = load_study(path, data_root)
+    return fit_records(study, load_records(study), progress)

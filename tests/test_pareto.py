@@ -93,7 +93,7 @@ def test_single_and_multiple_shooting_agree(short_design):
     for tr in ("single_shooting", "multiple_shooting"):
         problem = short_design.pareto_problem("ideal", transcription=tr, segments=2)
         starts = [problem.scaled([0.0, -1000.0]), problem.scaled([-5000.0, -5000.0])]
-        results[tr] = [problem._point(e, starts)[0][0] for e in eps]
+        results[tr] = [problem.solve_at(e, starts)[0] for e in eps]
     for a, b in zip(results["single_shooting"], results["multiple_shooting"], strict=True):
         assert a.tfe == pytest.approx(b.tfe, rel=0.01)
         assert a.travel == pytest.approx(b.travel, rel=0.01)
@@ -101,7 +101,7 @@ def test_single_and_multiple_shooting_agree(short_design):
 
 def test_an_epsilon_below_the_least_travel_is_infeasible(ideal_front):
     problem, front = ideal_front
-    res, _ = problem._point(front.points[0].travel * 0.5, [problem.scaled([0.0, -1000.0])])
+    res, _ = problem.solve_at(front.points[0].travel * 0.5, [problem.scaled([0.0, -1000.0])])
     assert res is None
 
 
@@ -269,7 +269,7 @@ def test_an_out_of_reach_epsilon_is_given_up_not_corrected_again(ideal_front, mo
         return out
 
     monkeypatch.setattr(problem, "solve", counting)
-    res, _ = problem._point(1e-4, [np.array([0.5, 0.5])])
+    res, _ = problem.solve_at(1e-4, [np.array([0.5, 0.5])])
     assert res is None
     assert statuses[-1] == "Infeasible_Problem_Detected"
     assert len(statuses) < problem.settings.corrections + 1

@@ -215,7 +215,7 @@ def test_a_second_robust_trace_gives_the_same_front(traced):
     """Same study, same numbers: a solve at another ε leaves its KS gap behind, and the
     next trace of the same robust problem must not start from it."""
     _, problem, front = traced
-    problem._point(0.002, problem.random_starts(1, np.random.default_rng(5)))
+    problem.solve_at(0.002, problem.random_starts(1, np.random.default_rng(5)))
     again = problem.trace()
     assert [(p.k1, p.k2, p.objective, p.travel) for p in again.points] == [
         (p.k1, p.k2, p.objective, p.travel) for p in front.points

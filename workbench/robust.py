@@ -50,13 +50,23 @@ import casadi as ca
 import numpy as np
 import pandas as pd
 
+from workbench import plots
+from workbench.body import PRESETS
 from workbench.callbacks import CachedCallback
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation
 from workbench.jsonsafe import json_safe, json_text
 from workbench.outputs import write_csv, write_text
-from workbench.pareto import TRAVEL_TOL, ParetoProblem, compass_search
+from workbench.pareto import (
+    TRAVEL_TOL,
+    EpsilonTracer,
+    ParetoProblem,
+    SingleShooting,
+    compass_search,
+)
+from workbench.pareto.transcription import Transcribed
 from workbench.plant import parameter_vector, symbolic_plant
+from workbench.report import save_figure, write_json
 from workbench.stability import LinearisedLoop, LoopMargins
 from workbench.studies import Design
 
@@ -132,8 +142,6 @@ def scenario_designs(design: Design, masses: tuple[float, ...]) -> list[Design]:
     list of Design
         One design per mass; the base motion is shared (the input does not change).
     """
-    from workbench.body import PRESETS
-
     if design.body.preset is None:
         raise InputError(
             "--robust masses=… scales the body preset; the design's [body] has explicit "
@@ -299,7 +307,10 @@ class RobustProblem:
     evaluation
         ``"map"`` (default): the scenarios as a parameter of one model, evaluated by one
         CasADi ``map``; ``"stacked"``: each scenario's own ParetoProblem functions side
-        by side in the NLP (the former form, for comparison).
+        by side in the NLP (the former form, for comparison). A transcription other
+        than single shooting (``[pareto] transcription``) is always stacked: each
+        scenario's own transcription of the shared gains, its added variables and
+        dynamics constraints beside the others'.
     threads
         Threads of the ``map`` (``"thread"`` parallelisation; 1 evaluates the scenarios
         one after another in one call).
@@ -359,20 +370,25 @@ class RobustProblem:
             for d in scenario_designs(design, self.masses)
         ]
         p0 = self.problems[0]
-        if p0.settings.transcription != "single_shooting":
-            raise InputError("the robust front is transcribed by single shooting only")
         for p in self.problems[1:]:  # one gain scaling for all (same suspension and bounds)
             if not (np.allclose(p.a, p0.a) and np.allclose(p.b, p0.b)):
                 raise InputError("the scenarios do not share the gains' scaling")
         self.settings = p0.settings
         self.travel_limit = p0.travel_limit
+        # One mapped function of (ξ, p) is single shooting's; the scenarios of another
+        # transcription are stacked, each its own transcription of the gains.
+        if not isinstance(p0.transcription, SingleShooting):
+            evaluation = "stacked"
         self.evaluation = evaluation
         self.threads = threads
         self.evaluations = 0
         self._gap = 0.0
+        self.last_gap: float | None = None  # the tracer's warm starts bring no KS gap
         self.parameters: np.ndarray | None = None
         self.scenario_metrics: CachedCallback | None = None
         self.scenario_margins: LoopMargins | None = None
+        self._added_metrics: ca.Function | None = None  # (ξ, added) -> [TFE, KS (m)]
+        self.transcribed: list[Transcribed] = []  # stacked: each scenario's transcription
         if evaluation == "map":
             self._build_map(scenario_designs(design, self.masses))
         self._build()
@@ -425,6 +441,7 @@ class RobustProblem:
 
     # -- the one NLP over all scenarios ---------------------------------------------------
     def _build(self) -> None:
+        """The one NLP over all scenarios (the epigraph of the worst, or the mean, TFE)."""
         s, L = self.settings, self.travel_limit
         p0 = self.problems[0]
         S = len(self.problems)
@@ -433,26 +450,31 @@ class RobustProblem:
         eps = ca.MX.sym("eps")
         mode = ca.MX.sym("mode")  # 1: least worst travel (No. 1); 0: objective s.t. travel <= eps
         k = p0.gains_expr(xi)
+        added, dynamics = [], []
         if self.scenario_metrics is not None:
             m = self.scenario_metrics(xi)  # [TFE_1..S, KS_1..S]: one map over the scenarios
             tfe, ks = m[:S], m[S:] / L
             g_margin = self.scenario_margins(k)
         else:
             tfe, ks, g_margin = [], [], []
-            for p in self.problems:
-                m = p.shooting(xi)  # [TFE, KS travel] of this scenario, exact derivatives
-                tfe.append(m[0])
-                ks.append(m[1] / L)
+            self.transcribed = [p.transcription.build(p, xi) for p in self.problems]
+            for p, tr in zip(self.problems, self.transcribed, strict=True):
+                tfe.append(tr.tfe)  # this scenario's TFE and KS travel, exact derivatives
+                ks.append(tr.ks / L)
                 g_margin.append(p.margins(k))
+                added += tr.added
+                dynamics += tr.dynamics
             tfe, ks, g_margin = ca.vertcat(*tfe), ca.vertcat(*ks), ca.vertcat(*g_margin)
+            if added:
+                self._added_metrics = ca.Function("robust_metrics", [xi, *added], [tfe, ks * L])
         if self.objective == "worst":
             f = t
             g_obj = mode * (ks - t) + (1 - mode) * (tfe - t)
         else:
             f = mode * t + (1 - mode) * ca.sum1(tfe) / S
             g_obj = mode * (ks - t)
-        g = ca.vertcat(g_obj, (1 - mode) * (ks - eps / L), g_margin)
-        nlp = {"x": ca.vertcat(xi, t), "f": f, "g": g, "p": ca.vertcat(eps, mode)}
+        g = ca.vertcat(*dynamics, g_obj, (1 - mode) * (ks - eps / L), g_margin)
+        nlp = {"x": ca.vertcat(xi, *added, t), "f": f, "g": g, "p": ca.vertcat(eps, mode)}
         opts = {
             "ipopt.hessian_approximation": "limited-memory",
             "ipopt.max_iter": s.max_iter,
@@ -478,6 +500,7 @@ class RobustProblem:
         }
         self.solver = ca.nlpsol("robust_pareto", "ipopt", nlp, opts)
         self.ubg = [0.0] * g.numel()
+        self.n_dynamics = sum(int(d.numel()) for d in dynamics)
 
     def metrics(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The NLP's TFE and KS travel (m) of every scenario at scaled gains ξ.
@@ -497,8 +520,21 @@ class RobustProblem:
             v = self.scenario_metrics.output(xi)
             S = len(self.problems)
             return v[:S].copy(), v[S:].copy()
+        if self._added_metrics is not None:  # the added variables from one run at ξ
+            tfe, ks = self._added_metrics(xi, *self._added_start(xi))
+            return np.asarray(tfe).ravel(), np.asarray(ks).ravel()
         vals = [p.metrics(xi) for p in self.problems]
         return np.array([v[0] for v in vals]), np.array([v[1] for v in vals])
+
+    def _added_start(self, xi0: np.ndarray) -> list[np.ndarray]:
+        """The initial guess of every scenario's added variables at ξ0 (stacked order)."""
+        out = []
+        for tr in self.transcribed:
+            if tr.added:
+                w0 = tr.initial(np.asarray(xi0, dtype=float))
+                sizes = np.cumsum([0] + [int(a.numel()) for a in tr.added]) + 2
+                out += [w0[a:b] for a, b in zip(sizes[:-1], sizes[1:], strict=True)]
+        return out
 
     def abscissas(self, k1: float, k2: float) -> np.ndarray:
         """The loop abscissa α of every scenario at gains (N/m, N s/m), 1/s."""
@@ -523,14 +559,28 @@ class RobustProblem:
             # a free variable with no gradient stalls Ipopt's quasi-Newton steps.
             t0 = t_lo = t_hi = 0.0
         t0 = t0 if math.isfinite(t0) else 10.0  # a start the loop diverges from
-        res = self.solver(
-            x0=[*xi0, t0],
-            lbx=[0.0, 0.0, t_lo],
-            ubx=[1.0, 1.0, t_hi],
-            lbg=-np.inf,
-            ubg=self.ubg,
-            p=[eps, 1.0 if least_travel else 0.0],
-        )
+        if self._added_metrics is None:
+            res = self.solver(
+                x0=[*xi0, t0],
+                lbx=[0.0, 0.0, t_lo],
+                ubx=[1.0, 1.0, t_hi],
+                lbg=-np.inf,
+                ubg=self.ubg,
+                p=[eps, 1.0 if least_travel else 0.0],
+            )
+        else:  # the scenarios' added variables and their dynamics constraints (= 0)
+            added = np.concatenate(self._added_start(xi0))
+            lbw = np.concatenate([tr.lbw[2:] for tr in self.transcribed])
+            ubw = np.concatenate([tr.ubw[2:] for tr in self.transcribed])
+            nd = self.n_dynamics
+            res = self.solver(
+                x0=[*xi0, *added, t0],
+                lbx=[0.0, 0.0, *lbw, t_lo],
+                ubx=[1.0, 1.0, *ubw, t_hi],
+                lbg=[0.0] * nd + [-np.inf] * (len(self.ubg) - nd),
+                ubg=self.ubg,
+                p=[eps, 1.0 if least_travel else 0.0],
+            )
         st = self.solver.stats()
         xi = np.clip(np.asarray(res["x"]).ravel()[:2], 0.0, 1.0)
         _, ks = self.metrics(xi)
@@ -685,88 +735,161 @@ class RobustProblem:
         )
         return point
 
-    def trace(self) -> RobustFront:
-        """Trace the robust front: both anchors, then ε spread between them (warm-started).
-
-        Every trace starts from a clean KS gap, its own and its scenarios' (same study,
-        same numbers, whatever was solved with this problem before).
-        """
+    # -- what the ε tracer asks (:class:`workbench.pareto.tracer.TracedProblem`) ----------
+    def reset(self) -> None:
+        """Forget the KS gap of earlier solves, this problem's and its scenarios'."""
         self._gap = 0.0
         for p in self.problems:
             p.reset()
-        s, L = self.settings, self.travel_limit
-        t_start = time.perf_counter()
-        rng = np.random.default_rng(s.seed)
-        n = s.points
-        p0 = self.problems[0]
-        t0 = time.perf_counter()
-        first, it1 = self._point(L, self.random_starts(s.starts, rng), least_travel=True)
-        if first is not None:
-            # As the nominal front's No. 1 (ParetoProblem.trace): among the gains that
-            # reach the least worst travel (flat near its minimum) the least objective,
-            # the ε-point at ε = that travel (+ TRAVEL_TOL / 2: within 0.1 % of it) from
-            # the least-travel answer.
-            refined, it_r = self._point(
-                first.travel * (1 + TRAVEL_TOL / 2), [p0.scaled(list(first.k))]
-            )
-            it1 += it_r
-            if refined is not None and refined.objective < first.objective:
-                first = refined
-        fp1 = self._record(1, first.travel if first else math.nan, first, it1, t0)
-        t0 = time.perf_counter()
-        starts_last = self.random_starts(s.starts, rng)
-        if first is not None:
-            starts_last.append(p0.scaled(list(first.k)))
-        # Each scenario's own optimum at the limit is a start: the robust optimum lies
-        # near the hardest scenario's (found from the same seeded random starts).
-        itn = 0
+
+    def corner_starts(self) -> list[np.ndarray]:
+        """No corner starts: No. 1 of the robust front starts from random gains only.
+
+        Returns
+        -------
+        list
+            Empty.
+        """
+        return []
+
+    def solve_at(
+        self,
+        eps: float,
+        starts: list[np.ndarray],
+        least_travel: bool = False,
+        gaps: list[float | None] | None = None,
+    ) -> tuple[_Answer | None, int]:
+        """The best exact answer over ``starts`` at ε, or ``None``; the iterations.
+
+        Parameters
+        ----------
+        eps : float
+            Bound ε on the worst travel, m.
+        starts : list of numpy.ndarray
+            Scaled starting gains ξ.
+        least_travel : bool
+            Solve anchor No. 1 (least worst travel) instead.
+        gaps : list, optional
+            Not used: every start begins from the last KS gap seen.
+
+        Returns
+        -------
+        answer, iterations
+            The best exact answer of every scenario and the Ipopt iterations.
+        """
+        return self._point(eps, starts, least_travel)
+
+    def start_of(self, answer: _Answer) -> np.ndarray:
+        """The scaled gains ξ of an answer.
+
+        Parameters
+        ----------
+        answer : _Answer
+            An exact answer.
+
+        Returns
+        -------
+        numpy.ndarray
+            ξ ∈ [0, 1]².
+        """
+        return self.problems[0].scaled(list(answer.k))
+
+    def objective_of(self, answer: _Answer) -> float:
+        """The worst (or mean) exact TFE of an answer.
+
+        Parameters
+        ----------
+        answer : _Answer
+            An exact answer.
+
+        Returns
+        -------
+        float
+            The objective (–).
+        """
+        return answer.objective
+
+    def refine_fallback(self, first: _Answer) -> _Answer:
+        """No. 1 unchanged where its refine found nothing better.
+
+        Parameters
+        ----------
+        first : _Answer
+            The least-travel answer.
+
+        Returns
+        -------
+        _Answer
+            ``first``.
+        """
+        return first
+
+    def limit_starts(self) -> tuple[list[np.ndarray], int]:
+        """Each scenario's own optimum at the limit, as starts of No. N.
+
+        The robust optimum lies near the hardest scenario's (found from the same seeded
+        random starts).
+
+        Returns
+        -------
+        starts, iterations
+            The scaled optima and the Ipopt iterations they took.
+        """
+        s, p0 = self.settings, self.problems[0]
+        starts, iters = [], 0
         for p in self.problems:
-            own, it = p.solve_point(L, self.random_starts(s.starts, np.random.default_rng(s.seed)))
-            itn += it
+            own, it = p.solve_point(
+                self.travel_limit, self.random_starts(s.starts, np.random.default_rng(s.seed))
+            )
+            iters += it
             if own is not None:
-                starts_last.append(p0.scaled([own[0].k1, own[0].k2]))
-        last, it = self._point(L, starts_last)
-        itn += it
-        fpn = self._record(n, L, last, itn, t0)
-        points = [fp1]
-        if first is not None and last is not None:
-            prev = first
-            # ε spread between the anchors' worst travels, as for the nominal front: No. N
-            # may stop short of the limit (a semi-active seat's least worst TFE needs less).
-            eps_top = min(last.travel, L)
-            for j, eps in enumerate(np.linspace(first.travel, eps_top, n)[1:-1], 2):
-                t0 = time.perf_counter()
-                # The nominal front's fall-back (ParetoProblem.trace): warm starts from
-                # both neighbours; fresh random starts if both fail or end no better than
-                # the previous point, which is feasible here too (its worst travel is
-                # below this ε) and, as a start, competes (an answer no better is that
-                # point itself: the warm-started NLPs may stop at max_iter far from a
-                # solution); if they all do, the previous point is the best known answer
-                # at this ε and is reported again.
-                starts = [p0.scaled(list(prev.k)), p0.scaled(list(last.k))]
-                res, it = self._point(float(eps), starts)
-                if res is None or res.objective >= prev.objective:
-                    again, it2 = self._point(float(eps), self.random_starts(s.starts, rng))
-                    it += it2
-                    if again is not None and (res is None or again.objective < res.objective):
-                        res = again
-                    if res is None or res.objective > prev.objective:
-                        res = prev
-                points.append(self._record(j, float(eps), res, it, t0))
-                prev = res
-        else:
+                starts.append(p0.scaled([own[0].k1, own[0].k2]))
+        return starts, iters
+
+    def after_limit(self, last: _Answer | None, n: int) -> None:
+        """Nothing to report once No. N is solved.
+
+        Parameters
+        ----------
+        last : _Answer or None
+            No. N's answer.
+        n : int
+            Its point number.
+        """
+
+    def trace(self) -> RobustFront:
+        """Trace the robust front: both anchors, then ε spread between them (warm-started).
+
+        The nominal front's walk (:class:`workbench.pareto.tracer.EpsilonTracer`), with
+        each scenario's own optimum as a start of No. N and fresh random starts where a
+        warm-started point only ties with the previous one (the warm-started NLPs may
+        stop at max_iter far from a solution). Every trace starts from a clean KS gap,
+        its own and its scenarios' (same study, same numbers, whatever was solved with
+        this problem before).
+
+        Returns
+        -------
+        RobustFront
+            The front.
+        """
+        s = self.settings
+        t_start = time.perf_counter()
+
+        def failed(no: int) -> RobustPoint:
             nan = math.nan
-            points += [
-                RobustPoint(j, nan, nan, nan, nan, (), (), (), "failed", nan) for j in range(2, n)
-            ]
-        points.append(fpn)
+            return RobustPoint(no, nan, nan, nan, nan, (), (), (), "failed", nan)
+
+        tracer = EpsilonTracer(
+            self, self.travel_limit, s.points, s.starts, s.seed, self._record, failed, True
+        )
+        points = tracer.trace()
         return RobustFront(
             design=self.design.name,
             system=self.system,
             objective=self.objective,
             masses=self.masses,
             points=tuple(points),
-            travel_limit=L,
+            travel_limit=self.travel_limit,
             margin=s.rule.describe(),
             seconds=time.perf_counter() - t_start,
         )
@@ -801,6 +924,43 @@ def own_fronts(problem: RobustProblem, progress: Callable[[str], None] | None = 
     return out
 
 
+def _robust_rows(front: RobustFront) -> list[str]:
+    """The report's table rows of the robust front, one per point."""
+    rows = []
+    for p in front.points:
+        if p.status != "optimal":
+            rows.append(f"| {p.point} | {p.status} |" + " |" * (3 + len(front.masses)))
+            continue
+        cells = " | ".join(
+            f"{t:.3f} / {s * 1e3:.2f}" for t, s in zip(p.tfe, p.travels, strict=True)
+        )
+        rows.append(
+            f"| {p.point} | {p.k1:.0f} | {p.k2:.0f} | {p.objective:.3f} | "
+            f"{p.travel * 1e3:.2f} | {cells} |"
+        )
+    return rows
+
+
+def _own_rows(front: RobustFront, own: dict) -> list[str]:
+    """The report's table rows of each occupant's own front and its price."""
+    own_rows = []
+    for m, fr in own.items():
+        ok = [q for q in fr.points if q.status == "optimal"]
+        best = min(ok, key=lambda q: q.tfe) if ok else None
+        worst_here = [p.tfe[front.masses.index(m)] for p in front.points if p.status == "optimal"]
+        price = (
+            f"{(min(worst_here) / best.tfe - 1) * 100:+.1f} %"
+            if best is not None and worst_here
+            else "–"
+        )
+        own_rows.append(
+            f"| {m:g} | {len(ok)} | "
+            + (f"{best.tfe:.3f} at {best.travel * 1e3:.2f} mm" if best else "–")
+            + f" | {price} |"
+        )
+    return own_rows
+
+
 def write_robust_report(design: Design, front: RobustFront, own: dict, out: str | Path) -> Path:
     """The robust front beside the occupants' own fronts: figure and Markdown report.
 
@@ -823,9 +983,6 @@ def write_robust_report(design: Design, front: RobustFront, own: dict, out: str 
     Path
         The report's path.
     """
-    from workbench import plots
-    from workbench.report import save_figure, write_json
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     tag = front.system
@@ -833,33 +990,7 @@ def write_robust_report(design: Design, front: RobustFront, own: dict, out: str 
         write_json(out / f"robust_own_{tag}_{m:g}kg.json", fr.to_json())
     save_figure(plots.robust_figure(front, own, design.name), out / f"robust_{tag}.png")
     head = " | ".join(f"{m:g} kg TFE / travel, mm" for m in front.masses)
-    rows = []
-    for p in front.points:
-        if p.status != "optimal":
-            rows.append(f"| {p.point} | {p.status} |" + " |" * (3 + len(front.masses)))
-            continue
-        cells = " | ".join(
-            f"{t:.3f} / {s * 1e3:.2f}" for t, s in zip(p.tfe, p.travels, strict=True)
-        )
-        rows.append(
-            f"| {p.point} | {p.k1:.0f} | {p.k2:.0f} | {p.objective:.3f} | "
-            f"{p.travel * 1e3:.2f} | {cells} |"
-        )
-    own_rows = []
-    for m, fr in own.items():
-        ok = [q for q in fr.points if q.status == "optimal"]
-        best = min(ok, key=lambda q: q.tfe) if ok else None
-        worst_here = [p.tfe[front.masses.index(m)] for p in front.points if p.status == "optimal"]
-        price = (
-            f"{(min(worst_here) / best.tfe - 1) * 100:+.1f} %"
-            if best is not None and worst_here
-            else "–"
-        )
-        own_rows.append(
-            f"| {m:g} | {len(ok)} | "
-            + (f"{best.tfe:.3f} at {best.travel * 1e3:.2f} mm" if best else "–")
-            + f" | {price} |"
-        )
+    rows, own_rows = _robust_rows(front), _own_rows(front, own)
     text = f"""# {design.name}: robust {tag} front over occupants
 
 One set of gains for the occupants {", ".join(f"{m:g}" for m in front.masses)} kg: each

@@ -22,6 +22,7 @@ more evaluations is no check one runs).
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -256,8 +257,6 @@ def _design_grid_check(
     problem: Any, front: Any, n: int, tolerance: float, say: Callable[[str], None]
 ) -> GridCheck:
     """:func:`grid_check` for a front over the seat's own parameters (module docstring)."""
-    import itertools
-
     space = problem.space
     if space.size > 2:
         raise InputError(

@@ -1,0 +1,293 @@
+"""The walk over ε: one ε-constraint tracer for the nominal and the robust front (paper §5.2).
+
+The two anchors come first (docs/science.md §6): No. 1, the least travel reachable, then
+refined to the least objective at that travel; No. N, the least objective with the travel
+at the limit. ε is then spread evenly between their travels, each point warm-started from
+both neighbours, with fresh seeded random starts where the warm starts fail or end worse
+than the previous point (which, feasible at this ε too, is reported again if nothing beats
+it). The problem walked over is any :class:`TracedProblem`:
+:class:`workbench.pareto.ParetoProblem` (the nominal front) and
+:class:`workbench.robust.RobustProblem` (one front over occupant scenarios).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from workbench.errors import InputError
+from workbench.pareto.settings import TRAVEL_TOL
+
+__all__ = ["TracedProblem", "EpsilonTracer"]
+
+#: (point number, ε (m), answer or ``None``, Ipopt iterations, start time (s)) -> a point.
+Record = Callable[[int, float, Any, int, float], Any]
+
+
+class TracedProblem(Protocol):
+    """What the tracer asks of a problem; its answers have ``travel`` (m).
+
+    Attributes
+    ----------
+    last_gap
+        The KS gap (m) the last :meth:`solve_at` answer came from, or ``None``.
+    """
+
+    last_gap: float | None
+
+    def reset(self) -> None:
+        """Forget what earlier solves left behind (the KS gap)."""
+        ...
+
+    def corner_starts(self) -> list[np.ndarray]:
+        """Scaled starts at the box's corners kept for No. 1 (may be empty)."""
+        ...
+
+    def random_starts(self, count: int, rng: np.random.Generator) -> list[np.ndarray]:
+        """Seeded random scaled starts.
+
+        Parameters
+        ----------
+        count : int
+            Starts wanted.
+        rng : numpy.random.Generator
+            The trace's random generator.
+        """
+        ...
+
+    def solve_at(
+        self,
+        eps: float,
+        starts: list[np.ndarray],
+        least_travel: bool = False,
+        gaps: list[float | None] | None = None,
+    ) -> tuple[Any, int]:
+        """The best exact answer over ``starts`` at ε (or ``None``) and the iterations.
+
+        Parameters
+        ----------
+        eps : float
+            Travel bound ε, m.
+        starts : list of numpy.ndarray
+            Scaled starts.
+        least_travel : bool
+            Solve for the least travel (anchor No. 1).
+        gaps : list, optional
+            The KS gap (m) each start brings, parallel to ``starts``.
+        """
+        ...
+
+    def start_of(self, answer: Any) -> np.ndarray:
+        """The scaled variables of an answer, as a start.
+
+        Parameters
+        ----------
+        answer : object
+            An answer of :meth:`solve_at`.
+        """
+        ...
+
+    def objective_of(self, answer: Any) -> float:
+        """The objective of an answer.
+
+        Parameters
+        ----------
+        answer : object
+            An answer of :meth:`solve_at`.
+        """
+        ...
+
+    def refine_fallback(self, first: Any) -> Any:
+        """No. 1 where its refine found nothing better (e.g. polished; else ``first``).
+
+        Parameters
+        ----------
+        first : object
+            The least-travel answer.
+        """
+        ...
+
+    def limit_starts(self) -> tuple[list[np.ndarray], int]:
+        """Extra starts of No. N (after the random ones and No. 1) and their iterations."""
+        ...
+
+    def after_limit(self, last: Any, n: int) -> None:
+        """Called once No. N is solved (e.g. to warn about the KS gap).
+
+        Parameters
+        ----------
+        last : object or None
+            No. N's answer.
+        n : int
+            Its point number.
+        """
+        ...
+
+
+@dataclass
+class EpsilonTracer:
+    """The walk over ε of one problem.
+
+    Attributes
+    ----------
+    problem
+        The problem (:class:`TracedProblem`).
+    travel_limit
+        The design's travel limit, m (No. N's ε).
+    points
+        Points of the front, both anchors included.
+    starts
+        Random starts per anchor and per fall-back.
+    seed
+        Seed of the random starts.
+    record
+        Makes a point of an answer (and reports it): see :data:`Record`.
+    failed
+        Point number -> the point of an ε range that failed (an anchor failed).
+    retry_on_tie
+        Fresh random starts also where the warm-started answer only ties with the
+        previous point (the robust front), not only where it is worse (the nominal one).
+    """
+
+    problem: TracedProblem
+    travel_limit: float
+    points: int
+    starts: int
+    seed: int
+    record: Record
+    failed: Callable[[int], Any]
+    retry_on_tie: bool = False
+
+    def trace(self) -> list[Any]:
+        """Both anchors, then ε spread between them (warm-started).
+
+        Returns
+        -------
+        list
+            The points, No. 1 to N.
+        """
+        pb, n, L = self.problem, self.points, self.travel_limit
+        pb.reset()
+        rng = np.random.default_rng(self.seed)
+        t0 = time.perf_counter()
+        first, it1, gap_first = self._first(rng)
+        fp1 = self.record(1, first.travel if first is not None else math.nan, first, it1, t0)
+        t0 = time.perf_counter()
+        starts_last = pb.random_starts(self.starts, rng)
+        if first is not None:
+            starts_last.append(pb.start_of(first))
+        extra, it_extra = pb.limit_starts()
+        last, itn = pb.solve_at(L, starts_last + extra)
+        gap_last = pb.last_gap
+        fpn = self.record(n, L, last, itn + it_extra, t0)
+        pb.after_limit(last, n)
+        points = [fp1]
+        if first is not None and last is not None:
+            points += self._sweep(first, gap_first, last, gap_last, rng)
+        else:  # without both anchors there is no ε range to sweep
+            points += [self.failed(j) for j in range(2, n)]
+        points.append(fpn)
+        return points
+
+    def _first(self, rng: np.random.Generator) -> tuple[Any, int, float | None]:
+        """No. 1, its iterations and the KS gap it came from (``None``: not a refine)."""
+        pb = self.problem
+        # No. 1 also starts from the corners of the box (the nominal front: least travel
+        # lies there for every element, the most negative k1).
+        corners = pb.corner_starts()
+        first, it1 = pb.solve_at(
+            self.travel_limit, corners + pb.random_starts(self.starts, rng), True
+        )
+        refined = False
+        if first is not None:
+            # No. 1 is a point of the front, not only the least travel: among the gains
+            # that reach it (travel is flat near its minimum) the least objective, solved
+            # as the ε-point at ε = that travel (+ TRAVEL_TOL / 2: within 0.1 % of it)
+            # from the least-travel answer and the corners.
+            again, it_r = pb.solve_at(
+                first.travel * (1 + TRAVEL_TOL / 2), [pb.start_of(first), *corners]
+            )
+            it1 += it_r
+            if again is not None and pb.objective_of(again) < pb.objective_of(first):
+                first, refined = again, True
+            else:
+                first = pb.refine_fallback(first)
+        return first, it1, (pb.last_gap if refined else None)
+
+    def _sweep(
+        self,
+        first: Any,
+        gap_first: float | None,
+        last: Any,
+        gap_last: float | None,
+        rng: np.random.Generator,
+    ) -> list[Any]:
+        """Points No. 2 … N − 1: ε spread between the anchors' travels."""
+        pb, obj = self.problem, self.problem.objective_of
+        points = []
+        prev, gap_prev = first, gap_first
+        # No. N may stop short of the limit when the least objective needs less travel
+        # than allowed (a semi-active seat).
+        eps_top = min(last.travel, self.travel_limit)
+        for j, eps in enumerate(np.linspace(first.travel, eps_top, self.points)[1:-1], 2):
+            t0 = time.perf_counter()
+            # Warm starts from both neighbours, each with the KS gap of its own point;
+            # fresh random starts if both fail or end worse than the previous point,
+            # which is feasible here too (its travel is below this ε). If they all do,
+            # that point is the best known answer at this ε and is reported again (a
+            # local optimum of the NLP does not replace a better known one).
+            starts = [pb.start_of(prev), pb.start_of(last)]
+            res, it = pb.solve_at(float(eps), starts, gaps=[gap_prev, gap_last])
+            gap = pb.last_gap
+            if res is None or (
+                obj(res) >= obj(prev) if self.retry_on_tie else obj(res) > obj(prev)
+            ):
+                again, it2 = pb.solve_at(float(eps), pb.random_starts(self.starts, rng))
+                it += it2
+                if again is not None and (res is None or obj(again) < obj(res)):
+                    res, gap = again, pb.last_gap
+                if res is None or obj(res) > obj(prev):
+                    res, gap = prev, gap_prev
+            points.append(self.record(j, float(eps), res, it, t0))
+            prev, gap_prev = res, gap
+        return points
+
+    def at_epsilons(self, epsilons: list[float]) -> list[Any]:
+        """The NLP at each given ε, in the given order (``workbench pareto --epsilon``).
+
+        Each from the corners, seeded random starts and the previous point.
+
+        Parameters
+        ----------
+        epsilons : list of float
+            Travel limits ε, m.
+
+        Returns
+        -------
+        list
+            One point per ε.
+        """
+        pb = self.problem
+        pb.reset()
+        rng = np.random.default_rng(self.seed)
+        eps_list = [float(e) for e in epsilons]
+        bad = [e for e in eps_list if not (math.isfinite(e) and e > 0)]
+        if not eps_list or bad:
+            raise InputError(f"--epsilon: {bad or 'none'}; expected travel limits > 0 in m")
+        corners = pb.corner_starts()
+        points, prev = [], None
+        for no, eps in enumerate(eps_list, 1):
+            t0 = time.perf_counter()
+            starts = corners + pb.random_starts(self.starts, rng)
+            if prev is not None:
+                starts.insert(0, pb.start_of(prev))
+            res, it = pb.solve_at(eps, starts)
+            if res is not None:
+                prev = res
+            points.append(self.record(no, eps, res, it, t0))
+        return points

@@ -42,31 +42,29 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
-import pandas as pd
 
-from workbench import plots
-from workbench.body import PRESETS
 from workbench.callbacks import CachedCallback
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation
-from workbench.jsonsafe import json_safe, json_text
-from workbench.outputs import write_csv, write_text
+from workbench.jsonsafe import json_text
 from workbench.pareto import (
     TRAVEL_TOL,
     EpsilonTracer,
     ParetoProblem,
     SingleShooting,
+    TracerDefaults,
     compass_search,
 )
 from workbench.pareto.transcription import Transcribed
 from workbench.plant import parameter_vector, symbolic_plant
-from workbench.report import save_figure, write_json
+from workbench.robust_front import RobustFront, RobustPoint, parse_robust, scenario_designs
+from workbench.robust_report import own_fronts, write_robust_report
 from workbench.stability import LinearisedLoop, LoopMargins
 from workbench.studies import Design
 
@@ -88,196 +86,6 @@ OBJECTIVES = ("worst", "mean")
 EVALUATIONS = ("map", "stacked")
 
 
-def parse_robust(text: str) -> tuple[float, ...]:
-    """The occupant masses of ``--robust masses=55,75,90,110``.
-
-    Parameters
-    ----------
-    text
-        ``masses=M1,M2,…`` with the masses in kg.
-
-    Returns
-    -------
-    tuple of float
-        The masses, kg, in the given order.
-
-    Raises
-    ------
-    InputError
-        For another key, a value that is not a positive number, or a repeated mass.
-
-    Examples
-    --------
-    >>> parse_robust("masses=55,90")
-    (55.0, 90.0)
-    """
-    key, _, values = text.partition("=")
-    expected = "expected masses=M1,M2,... (occupant masses in kg)"
-    if key.strip() != "masses" or not values.strip():
-        raise InputError(f"--robust {text!r}: {expected}")
-    try:
-        masses = tuple(float(v) for v in values.split(","))
-    except ValueError:
-        raise InputError(f"--robust {text!r}: {expected}") from None
-    bad = [m for m in masses if not (math.isfinite(m) and m > 0)]
-    if bad:
-        raise InputError(f"--robust {text!r}: mass {bad[0]} kg is impossible; expected > 0 kg")
-    if len(set(masses)) != len(masses):
-        raise InputError(f"--robust {text!r}: a mass appears twice")
-    return masses
-
-
-def scenario_designs(design: Design, masses: tuple[float, ...]) -> list[Design]:
-    """The design with its body preset scaled to each occupant mass (docs/science.md §1).
-
-    Parameters
-    ----------
-    design
-        The design; its ``[body]`` must be a preset.
-    masses
-        Occupant masses, kg.
-
-    Returns
-    -------
-    list of Design
-        One design per mass; the base motion is shared (the input does not change).
-    """
-    if design.body.preset is None:
-        raise InputError(
-            "--robust masses=… scales the body preset; the design's [body] has explicit "
-            "masses (give [body] preset = ...)",
-            str(design.path),
-        )
-    make = PRESETS[design.body.preset]
-    motion = design.base_motion()
-    return [
-        replace(design, body=replace(design.body, model=make(float(m))), _motion=motion)
-        for m in masses
-    ]
-
-
-@dataclass(frozen=True)
-class RobustPoint:
-    """One point of the robust front (gains N/m and N s/m, lengths m).
-
-    Attributes
-    ----------
-    point
-        Point number, 1 (least worst-case travel; the least objective there) to N
-        (least objective at the limit).
-    k1, k2
-        The gains, the same for every scenario.
-    objective
-        Worst (or mean) exact TFE over the scenarios.
-    travel
-        Worst exact maximum travel over the scenarios.
-    tfe, travels, abscissas
-        Per scenario: exact TFE, maximum travel, loop abscissa (1/s).
-    status
-        ``"optimal"``, ``"infeasible"`` (an anchor: no start met ε and the margin in
-        every scenario) or ``"failed"`` (an anchor failed: no ε range). An ε-point that
-        no start improves on reports the previous point again (its worst travel is
-        within this ε too).
-    epsilon
-        The travel bound ε, m.
-    nlp_iterations, seconds
-        Ipopt iterations over all starts and corrections, and wall time.
-    """
-
-    point: int
-    k1: float
-    k2: float
-    objective: float
-    travel: float
-    tfe: tuple[float, ...]
-    travels: tuple[float, ...]
-    abscissas: tuple[float, ...]
-    status: str
-    epsilon: float
-    nlp_iterations: int = 0
-    seconds: float = 0.0
-
-    def to_json(self) -> dict[str, Any]:
-        """Plain dict, NaN as ``None`` (:func:`workbench.jsonsafe.json_safe`)."""
-        return json_safe(asdict(self))
-
-
-@dataclass(frozen=True)
-class RobustFront:
-    """A robust front over occupant scenarios.
-
-    Attributes
-    ----------
-    design, system
-        What it was traced for.
-    objective
-        ``"worst"`` or ``"mean"`` TFE over the scenarios.
-    masses
-        The scenarios' occupant masses, kg.
-    points
-        The points, No. 1 to N.
-    travel_limit
-        The design's travel limit, m.
-    margin
-        The margin rule kept in every scenario: ``min_damping``, ``extra_delay`` (s) and
-        the abscissa ``margin`` (1/s, or ``None``).
-    seconds
-        Wall time, s.
-    """
-
-    design: str
-    system: str
-    objective: str
-    masses: tuple[float, ...]
-    points: tuple[RobustPoint, ...]
-    travel_limit: float
-    margin: dict[str, float | None]
-    seconds: float = 0.0
-
-    def to_json(self) -> dict[str, Any]:
-        """The front as one JSON object."""
-        return {
-            "design": self.design,
-            "system": self.system,
-            "robust": {"masses": list(self.masses), "objective": self.objective},
-            "travel_limit": self.travel_limit,
-            "margin": self.margin,
-            "seconds": self.seconds,
-            "points": [p.to_json() for p in self.points],
-        }
-
-    def to_frame(self) -> pd.DataFrame:
-        """One row per point and scenario: the shared gains, that scenario's metrics."""
-        rows = []
-        for p in self.points:
-            for j, m in enumerate(self.masses):
-                rows.append(
-                    {
-                        "point": p.point,
-                        "occupant_mass": m,
-                        "k1": p.k1,
-                        "k2": p.k2,
-                        "tfe": p.tfe[j] if p.tfe else math.nan,
-                        "travel": p.travels[j] if p.travels else math.nan,
-                        "abscissa": p.abscissas[j] if p.abscissas else math.nan,
-                        "objective": p.objective,
-                        "worst_travel": p.travel,
-                        "status": p.status,
-                        "epsilon": p.epsilon,
-                    }
-                )
-        return pd.DataFrame(rows)
-
-    def write(self, out: str | Path) -> Path:
-        """Write ``robust_front_<system>.csv`` and ``.json`` to ``out``; returns the JSON."""
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        write_csv(self.to_frame(), out / f"robust_front_{self.system}.csv")
-        path = out / f"robust_front_{self.system}.json"
-        write_text(path, json_text(self.to_json()) + "\n")
-        return path
-
-
 @dataclass(frozen=True)
 class _Answer:
     """The exact model of every scenario at one gain pair."""
@@ -289,7 +97,7 @@ class _Answer:
     status: str
 
 
-class RobustProblem:
+class RobustProblem(TracerDefaults):
     """The robust ε-constraint problems of one system over occupant masses.
 
     Parameters
@@ -537,17 +345,43 @@ class RobustProblem:
         return out
 
     def abscissas(self, k1: float, k2: float) -> np.ndarray:
-        """The loop abscissa α of every scenario at gains (N/m, N s/m), 1/s."""
+        """The loop abscissa α of every scenario at gains (N/m, N s/m), 1/s.
+
+        Parameters
+        ----------
+        k1 : float
+            Gain k1, N/m.
+        k2 : float
+            Gain k2, N s/m.
+        """
         return np.array([p.evaluator.abscissa(k1, k2) for p in self.problems])
 
     def keeps_margin(self, k1: float, k2: float) -> bool:
-        """Whether gains (N/m, N s/m) keep the margin rule in every scenario."""
+        """Whether gains (N/m, N s/m) keep the margin rule in every scenario.
+
+        Parameters
+        ----------
+        k1 : float
+            Gain k1, N/m.
+        k2 : float
+            Gain k2, N s/m.
+        """
         return all(p.evaluator.keeps_margin(k1, k2) for p in self.problems)
 
     def solve(
         self, eps: float, xi0: np.ndarray, least_travel: bool = False
     ) -> tuple[np.ndarray, int, float]:
-        """One NLP from ``xi0``: scaled gains, Ipopt iterations, worst KS travel (m)."""
+        """One NLP from ``xi0``: scaled gains, Ipopt iterations, worst KS travel (m).
+
+        Parameters
+        ----------
+        eps : float
+            The NLP's bound ε on every scenario's KS travel, m.
+        xi0 : numpy.ndarray
+            Scaled starting gains ξ0.
+        least_travel : bool
+            Minimise the worst travel (anchor No. 1) instead of the objective.
+        """
         tfe0, ks0 = self.metrics(np.asarray(xi0, dtype=float))
         t_lo, t_hi = -np.inf, np.inf
         if least_travel:
@@ -592,6 +426,13 @@ class RobustProblem:
 
         One scenario after the other: the exact models build their CasADi functions on
         first use, which is not safe on parallel threads (tried: the process crashed).
+
+        Parameters
+        ----------
+        k1 : float
+            Gain k1, N/m.
+        k2 : float
+            Gain k2, N s/m.
         """
         evs = tuple(p.evaluate(k1, k2) for p in self.problems)
         self.evaluations += len(evs)
@@ -604,7 +445,15 @@ class RobustProblem:
         return _Answer((k1, k2), evs, obj, max(e.travel for e in evs), status)
 
     def random_starts(self, count: int, rng: np.random.Generator) -> list[np.ndarray]:
-        """Seeded uniform starts in the scaled box that keep the margin in every scenario."""
+        """Seeded uniform starts in the scaled box that keep the margin in every scenario.
+
+        Parameters
+        ----------
+        count : int
+            Starts wanted.
+        rng : numpy.random.Generator
+            The random generator (seeded by the trace).
+        """
         out: list[np.ndarray] = []
         p0 = self.problems[0]
         for _ in range(50 * count):
@@ -700,29 +549,12 @@ class RobustProblem:
             least_travel,
         )
 
-    def _record(self, no: int, eps: float, ans: _Answer | None, iters: int, t0: float):
+    def _record(
+        self, no: int, eps: float, ans: _Answer | None, iters: int, t0: float
+    ) -> RobustPoint:
+        """The point of an answer, reported as a progress line (the tracer's ``record``)."""
         seconds = time.perf_counter() - t0
-        if ans is None:
-            nan = math.nan
-            point = RobustPoint(
-                no, nan, nan, nan, nan, (), (), (), "infeasible", eps, iters, seconds
-            )
-        else:
-            evs = ans.evaluations
-            point = RobustPoint(
-                no,
-                ans.k[0],
-                ans.k[1],
-                ans.objective,
-                ans.travel,
-                tuple(e.tfe for e in evs),
-                tuple(e.travel for e in evs),
-                tuple(e.abscissa for e in evs),
-                "optimal",
-                eps,
-                iters,
-                seconds,
-            )
+        point = RobustPoint.of(no, eps, ans, iters, seconds)
         self.progress(
             f"  robust {self.system} point {no}/{self.settings.points}: ε {eps * 1e3:.2f} mm -> "
             + (
@@ -741,16 +573,6 @@ class RobustProblem:
         self._gap = 0.0
         for p in self.problems:
             p.reset()
-
-    def corner_starts(self) -> list[np.ndarray]:
-        """No corner starts: No. 1 of the robust front starts from random gains only.
-
-        Returns
-        -------
-        list
-            Empty.
-        """
-        return []
 
     def solve_at(
         self,
@@ -809,21 +631,6 @@ class RobustProblem:
         """
         return answer.objective
 
-    def refine_fallback(self, first: _Answer) -> _Answer:
-        """No. 1 unchanged where its refine found nothing better.
-
-        Parameters
-        ----------
-        first : _Answer
-            The least-travel answer.
-
-        Returns
-        -------
-        _Answer
-            ``first``.
-        """
-        return first
-
     def limit_starts(self) -> tuple[list[np.ndarray], int]:
         """Each scenario's own optimum at the limit, as starts of No. N.
 
@@ -845,17 +652,6 @@ class RobustProblem:
             if own is not None:
                 starts.append(p0.scaled([own[0].k1, own[0].k2]))
         return starts, iters
-
-    def after_limit(self, last: _Answer | None, n: int) -> None:
-        """Nothing to report once No. N is solved.
-
-        Parameters
-        ----------
-        last : _Answer or None
-            No. N's answer.
-        n : int
-            Its point number.
-        """
 
     def trace(self) -> RobustFront:
         """Trace the robust front: both anchors, then ε spread between them (warm-started).
@@ -896,132 +692,6 @@ class RobustProblem:
 
 
 # -- command line (wired by workbench.cli into `workbench pareto`) ----------------------------
-def own_fronts(problem: RobustProblem, progress: Callable[[str], None] | None = None) -> dict:
-    """Each occupant's own front (its nominal ε-constraint front), for the comparison.
-
-    Parameters
-    ----------
-    problem
-        The robust problem: its scenarios' own ParetoProblems trace the fronts, with the
-        same settings (points, starts, bounds, margin).
-    progress
-        Called with one line per occupant.
-
-    Returns
-    -------
-    dict
-        Occupant mass (kg) → :class:`workbench.pareto.Front`.
-    """
-    say = progress or (lambda _line: None)
-    out = {}
-    for j, (m, p) in enumerate(zip(problem.masses, problem.problems, strict=True), 1):
-        t0 = time.perf_counter()
-        out[m] = p.trace(problem.system)
-        say(
-            f"  own front of the {m:g} kg occupant ({j}/{len(problem.masses)}): "
-            f"{time.perf_counter() - t0:.0f} s"
-        )
-    return out
-
-
-def _robust_rows(front: RobustFront) -> list[str]:
-    """The report's table rows of the robust front, one per point."""
-    rows = []
-    for p in front.points:
-        if p.status != "optimal":
-            rows.append(f"| {p.point} | {p.status} |" + " |" * (3 + len(front.masses)))
-            continue
-        cells = " | ".join(
-            f"{t:.3f} / {s * 1e3:.2f}" for t, s in zip(p.tfe, p.travels, strict=True)
-        )
-        rows.append(
-            f"| {p.point} | {p.k1:.0f} | {p.k2:.0f} | {p.objective:.3f} | "
-            f"{p.travel * 1e3:.2f} | {cells} |"
-        )
-    return rows
-
-
-def _own_rows(front: RobustFront, own: dict) -> list[str]:
-    """The report's table rows of each occupant's own front and its price."""
-    own_rows = []
-    for m, fr in own.items():
-        ok = [q for q in fr.points if q.status == "optimal"]
-        best = min(ok, key=lambda q: q.tfe) if ok else None
-        worst_here = [p.tfe[front.masses.index(m)] for p in front.points if p.status == "optimal"]
-        price = (
-            f"{(min(worst_here) / best.tfe - 1) * 100:+.1f} %"
-            if best is not None and worst_here
-            else "–"
-        )
-        own_rows.append(
-            f"| {m:g} | {len(ok)} | "
-            + (f"{best.tfe:.3f} at {best.travel * 1e3:.2f} mm" if best else "–")
-            + f" | {price} |"
-        )
-    return own_rows
-
-
-def write_robust_report(design: Design, front: RobustFront, own: dict, out: str | Path) -> Path:
-    """The robust front beside the occupants' own fronts: figure and Markdown report.
-
-    Writes ``robust_<system>.png``, ``robust_<system>.md`` and each own front as
-    ``robust_own_<system>_<mass>kg.json`` to ``out``.
-
-    Parameters
-    ----------
-    design
-        The nominal design.
-    front
-        The robust front.
-    own
-        Occupant mass (kg) → that occupant's own front (:func:`own_fronts`).
-    out
-        Output folder.
-
-    Returns
-    -------
-    Path
-        The report's path.
-    """
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    tag = front.system
-    for m, fr in own.items():
-        write_json(out / f"robust_own_{tag}_{m:g}kg.json", fr.to_json())
-    save_figure(plots.robust_figure(front, own, design.name), out / f"robust_{tag}.png")
-    head = " | ".join(f"{m:g} kg TFE / travel, mm" for m in front.masses)
-    rows, own_rows = _robust_rows(front), _own_rows(front, own)
-    text = f"""# {design.name}: robust {tag} front over occupants
-
-One set of gains for the occupants {", ".join(f"{m:g}" for m in front.masses)} kg: each
-point minimises the {front.objective} TFE over them with the travel bound ε and the
-margin rule (every mode's damping ratio at least {front.margin["min_damping"]:g}, also with
-{front.margin["extra_delay"] * 1e3:g} ms more delay) kept for every occupant (one NLP over all of
-them), every number re-evaluated on each occupant's exact model. Beside it, each
-occupant's own front: what the gains tuned for that occupant alone would give.
-
-![robust front](robust_{tag}.png)
-
-## The robust front
-
-| No. | k1, N/m | k2, N s/m | {front.objective} TFE | worst travel, mm | {head} |
-|---|---|---|---|---|---|{"---|" * len(front.masses)}
-{chr(10).join(rows)}
-
-## Each occupant's own front
-
-| occupant, kg | points | least TFE (its own No. N) | its best on the robust front |
-|---|---|---|---|
-{chr(10).join(own_rows)}
-
-The last column is the price of one design for all: that occupant's least TFE over
-the robust front's points, relative to the least TFE its own gains reach.
-"""
-    path = out / f"robust_{tag}.md"
-    write_text(path, text)
-    return path
-
-
 def add_robust_arguments(parser: Any) -> None:
     """Add ``--robust masses=…`` and ``--robust-objective`` to the ``pareto`` subparser.
 

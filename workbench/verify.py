@@ -156,6 +156,18 @@ def rule_region(problem: Any, scan: int = SCAN) -> dict[str, list[float]]:
     keeps_margin`, no simulation); the bounding box of the points that keep the rule,
     one scan cell wider each side and clipped to the bounds. The whole bounds when no
     scanned point keeps it.
+
+    Parameters
+    ----------
+    problem : ParetoProblem
+        The problem the front was traced with (its ``gains``, ``evaluator``, ``settings``).
+    scan : int
+        Grid points per scaled gain.
+
+    Returns
+    -------
+    dict
+        ``{"k1": [lo, hi], "k2": [lo, hi]}``, N/m and N s/m.
     """
     xs = np.linspace(0.0, 1.0, scan)
     keep = np.zeros((scan, scan), dtype=bool)

@@ -53,7 +53,7 @@ from workbench.pareto.polish import POLISH_EVALUATIONS, POLISH_MIN_STEP, POLISH_
 from workbench.pareto.problem import ParetoProblem
 from workbench.pareto.results import Front, FrontPoint
 from workbench.pareto.settings import TRAVEL_TOL, ParetoSettings
-from workbench.pareto.tracer import EpsilonTracer, TracedProblem
+from workbench.pareto.tracer import EpsilonTracer, TracedProblem, TracerDefaults
 from workbench.pareto.transcription import (
     TRANSCRIPTIONS,
     MultipleShooting,
@@ -75,6 +75,7 @@ __all__ = [
     "compass_search",
     "EpsilonTracer",
     "TracedProblem",
+    "TracerDefaults",
     "Transcription",
     "SingleShooting",
     "MultipleShooting",

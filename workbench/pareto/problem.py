@@ -23,11 +23,12 @@ from workbench.closed_loop import ClosedLoop, Simulation
 from workbench.design_space import DesignSpace
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation, GainEvaluator
+from workbench.pareto.corrections import corrected_point
 from workbench.pareto.finish import finish_front, front_point, report_point
 from workbench.pareto.polish import compass_search
 from workbench.pareto.results import Front, FrontPoint
 from workbench.pareto.settings import TRAVEL_TOL, ParetoSettings, is_budget
-from workbench.pareto.tracer import EpsilonTracer
+from workbench.pareto.tracer import EpsilonTracer, TracerDefaults
 from workbench.pareto.transcription import (
     Transcribed,
     Transcription,
@@ -42,7 +43,7 @@ __all__ = ["ParetoProblem"]
 log = logging.getLogger("workbench")
 
 
-class ParetoProblem:
+class ParetoProblem(TracerDefaults):
     """The ε-constraint problems of one system of a design.
 
     Parameters
@@ -149,7 +150,8 @@ class ParetoProblem:
         #: DesignLoopMargins`; none for the passive seat, which has no feedback).
         self.margins = self._margin_constraints()
         self.evaluations = 0
-        self._gap = 0.0  # last KS over-estimate of the maximum travel, m
+        #: The last KS over-estimate of the maximum travel, m.
+        self.ks_gap = 0.0
         self.last_gap: float | None = None  # the gap at the last answer of _point, m
         self._solvers: dict[str, ca.Function] = {}
         self._delayed: GainEvaluator | None = None
@@ -219,24 +221,54 @@ class ParetoProblem:
     # -- the NLP --------------------------------------------------------------------------
     def gains(self, xi: np.ndarray) -> np.ndarray:
         """The decision variables from the scaled ξ ∈ [0, 1]^n: the gains (N/m, N s/m),
-        then the seat's varied parameters (N/m, N s/m) (:attr:`space`)."""
+        then the seat's varied parameters (N/m, N s/m) (:attr:`space`).
+
+        Parameters
+        ----------
+        xi : numpy.ndarray
+            Scaled decision variables ξ ∈ [0, 1]^n.
+        """
         return self.space.values(xi)
 
     def scaled(self, k: np.ndarray) -> np.ndarray:
-        """Scaled variables ξ of decision variables ``k`` (e.g. gains)."""
+        """Scaled variables ξ of decision variables ``k`` (e.g. gains).
+
+        Parameters
+        ----------
+        k : numpy.ndarray
+            Decision variables (gains N/m, N s/m; the seat's N/m, N s/m).
+        """
         return self.space.scaled(k)
 
     def gains_expr(self, xi: ca.MX) -> ca.MX:
-        """The decision variables as a CasADi expression of the scaled variables ξ."""
+        """The decision variables as a CasADi expression of the scaled variables ξ.
+
+        Parameters
+        ----------
+        xi : casadi.MX
+            Scaled decision variables ξ.
+        """
         return self.space.expr(xi)[0]
 
     def theta_of(self, ev: GainEvaluation) -> np.ndarray:
-        """The decision vector of an exact evaluation (gains, then its ``design``)."""
+        """The decision vector of an exact evaluation (gains, then its ``design``).
+
+        Parameters
+        ----------
+        ev : GainEvaluation
+            An exact evaluation.
+        """
         gains = [ev.k1, ev.k2] if self.space.controlled else []
         return np.array(gains + [ev.design[n] for n in self.space.design_names], dtype=float)
 
     def plant_vector(self, theta: np.ndarray) -> np.ndarray | None:
-        """The plant's parameters at decision vector θ (``None``: the plant is fixed)."""
+        """The plant's parameters at decision vector θ (``None``: the plant is fixed).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Decision vector (:attr:`space` order).
+        """
         if self.p0 is None:
             return None
         p = self.p0.copy()
@@ -244,7 +276,13 @@ class ParetoProblem:
         return p
 
     def evaluator_at(self, theta: np.ndarray) -> GainEvaluator:
-        """The exact model at the seat's parameters of θ (cached by them)."""
+        """The exact model at the seat's parameters of θ (cached by them).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Decision vector (:attr:`space` order).
+        """
         if self.p0 is None:
             return self.evaluator
         key = tuple(self.space.design(theta).values())
@@ -397,6 +435,13 @@ class ParetoProblem:
         """Evaluate gains on the exact model (full record, every sample).
 
         For a front that varies the seat's own parameters, :meth:`evaluate_theta`.
+
+        Parameters
+        ----------
+        k1 : float
+            Gain k1, N/m.
+        k2 : float
+            Gain k2, N s/m.
         """
         if self.space.names != ("k1", "k2"):
             raise InputError(
@@ -407,7 +452,13 @@ class ParetoProblem:
 
     def evaluate_theta(self, theta: np.ndarray) -> GainEvaluation:
         """Evaluate a decision vector (:attr:`space` order) on the exact model; the
-        evaluation's ``design`` holds the seat's parameters it was evaluated with."""
+        evaluation's ``design`` holds the seat's parameters it was evaluated with.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Decision vector (:attr:`space` order).
+        """
         theta = np.asarray(theta, dtype=float).ravel()
         self.evaluations += 1
         k1, k2 = self.space.gains(theta)
@@ -416,11 +467,25 @@ class ParetoProblem:
         return replace(ev, design=design) if design else ev
 
     def simulate(self, k1: float, k2: float) -> Simulation:
-        """The exact model's simulation at gains (k1, k2)."""
+        """The exact model's simulation at gains (k1, k2).
+
+        Parameters
+        ----------
+        k1 : float
+            Gain k1, N/m.
+        k2 : float
+            Gain k2, N s/m.
+        """
         return self.evaluator.simulate(k1, k2)
 
     def simulate_theta(self, theta: np.ndarray) -> Simulation:
-        """The exact model's simulation at decision vector θ."""
+        """The exact model's simulation at decision vector θ.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Decision vector (:attr:`space` order).
+        """
         return self.evaluator_at(theta).simulate(*self.space.gains(theta))
 
     # -- the front ------------------------------------------------------------------------
@@ -452,74 +517,14 @@ class ParetoProblem:
         starts: list[np.ndarray],
         least_travel: bool = False,
         gaps: list[float | None] | None = None,
-    ):
-        """Best exact answer over the starts, with the outer ε correction.
-
-        The KS soft maximum over-estimates the true maximum travel by a gap that hardly
-        changes between neighbouring solutions; the NLP's ε is set to ε + gap, and
-        corrected with the gap at the new solution until the exact travel lands within
-        ``TRAVEL_TOL`` below ε (or the travel constraint is inactive), or until Ipopt
-        reports the NLP infeasible with the exact travel above the target (the
-        corrected ε would be out of its reach too). Answers whose
-        exact travel exceeds ε are never kept. A warm start brings its own point's gap
-        (``gaps``, parallel to ``starts``): with a surrogate element the gap also holds
-        the surrogate's travel error, which differs between branches of the front (on
-        the AT2x semi-active seat −0.3 mm on the soft branch, k1 > 0, against about 0 on
-        the stiff one); other starts begin from the last gap seen. The gap at the NLP's
-        answer the best answer came from (before :meth:`polish` moves it; ``None`` for
-        ``least_travel`` or no answer) is left in ``last_gap``.
-        """
-        best: GainEvaluation | None = None
-        best_gap: float | None = None
-        iters = 0
-        L = self.travel_limit
-        target = eps * (1 - TRAVEL_TOL / 2)  # aim inside the accepted band below ε
-        for j, xi0 in enumerate(starts):
-            own = None if gaps is None or j >= len(gaps) else gaps[j]
-            eps_nlp = target + (self._gap if own is None else own)
-            ev, gap = None, None
-            for _ in range(self.settings.corrections + 1):
-                xi, it, status, ks = self.solve(eps_nlp, xi0, least_travel)
-                iters += it
-                ev = self.evaluate_theta(self.gains(xi))
-                if ev.status == "unstable" or least_travel:
-                    break
-                gap = ks - ev.travel
-                active = ks >= eps_nlp - 1e-4 * L
-                if ev.travel <= eps and (not active or ev.travel >= eps * (1 - TRAVEL_TOL)):
-                    break
-                if status == "Infeasible_Problem_Detected" and ev.travel > target:
-                    # The NLP reached no KS travel below its ε (ks is about the least it
-                    # can reach), and the exact travel there is above the target, so
-                    # the corrected ε (target + gap < ks) is out of its reach too: a
-                    # surrogate whose least travel lies above the exact model's (AT2x
-                    # semi-active No. 1: 3.12 against 2.82 mm) would repeat the same
-                    # infeasible solve at every correction.
-                    break
-                # The gap holds the KS over-estimate and, with a surrogate element, the
-                # surrogate's error against the exact model: it may be negative.
-                eps_nlp = target + gap
-                xi0 = xi
-            if ev is None or ev.status != "ok":
-                continue
-            if least_travel:
-                key, best_key = ev.travel, (best.travel if best else math.inf)
-            else:
-                if ev.travel > eps:
-                    continue
-                if gap is not None:
-                    self._gap = gap
-                key, best_key = ev.tfe, (best.tfe if best else math.inf)
-            if key < best_key:
-                best, best_gap = ev, gap
-        if best is not None:
-            best = self.polish(best, eps, least_travel)
-        self.last_gap = best_gap
-        return (None if best is None else (best, iters)), iters
+    ) -> tuple[tuple[GainEvaluation, int] | None, int]:
+        """Best exact answer over the starts, with the outer ε correction
+        (:func:`workbench.pareto.corrections.corrected_point`)."""
+        return corrected_point(self, eps, starts, least_travel, gaps)
 
     def reset(self) -> None:
         """Forget the KS gap of earlier solves (a trace starts from here)."""
-        self._gap, self.last_gap = 0.0, None
+        self.ks_gap, self.last_gap = 0.0, None
 
     def polish(self, start: GainEvaluation, eps: float, least_travel: bool = False):
         """Polish an answer on the exact model by a compass search in the scaled gains.
@@ -561,7 +566,13 @@ class ParetoProblem:
 
     def delayed_evaluator(self, theta: np.ndarray | None = None) -> GainEvaluator:
         """The exact model with the rule's extra delay added to the declared one (cached;
-        at the seat's parameters of θ where the front varies them)."""
+        at the seat's parameters of θ where the front varies them).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray, optional
+            Decision vector (:attr:`space` order); ``None``: the design's own seat.
+        """
         if self.p0 is not None and theta is not None:
             key = tuple(self.space.design(theta).values())
             if key not in self._delayed_at:
@@ -610,6 +621,13 @@ class ParetoProblem:
         Candidates are drawn uniformly; those whose primary loop breaks the stability
         margin are drawn again (up to 50 tries per start), since a simulation from
         unstable gains diverges and teaches the NLP nothing.
+
+        Parameters
+        ----------
+        count : int
+            Starts wanted.
+        rng : numpy.random.Generator
+            The random generator (seeded by the trace).
         """
         out: list[np.ndarray] = []
         for _ in range(50 * count):
@@ -662,11 +680,6 @@ class ParetoProblem:
         ----------
         answer : GainEvaluation
             An exact evaluation.
-
-        Returns
-        -------
-        numpy.ndarray
-            ξ ∈ [0, 1]^n.
         """
         return self.scaled(self.theta_of(answer))
 
@@ -677,11 +690,6 @@ class ParetoProblem:
         ----------
         answer : GainEvaluation
             An exact evaluation.
-
-        Returns
-        -------
-        float
-            TFE (–).
         """
         return answer.tfe
 
@@ -705,16 +713,6 @@ class ParetoProblem:
         polished = self.polish(first, first.travel * (1 + TRAVEL_TOL / 2))
         return polished if polished.tfe < first.tfe else first
 
-    def limit_starts(self) -> tuple[list[np.ndarray], int]:
-        """No extra starts for No. N (the robust front adds each scenario's optimum).
-
-        Returns
-        -------
-        starts, iterations
-            ``[]`` and 0.
-        """
-        return [], 0
-
     def after_limit(self, last: GainEvaluation | None, n: int) -> None:
         """Warn where the KS soft maximum's over-estimate swamps No. N's travel.
 
@@ -729,12 +727,12 @@ class ParetoProblem:
         n : int
             Its point number.
         """
-        if last is not None and self._gap > 0.5 * last.travel:
+        if last is not None and self.ks_gap > 0.5 * last.travel:
             rho0 = self.settings.ks_rho
-            rho = rho0 * self._gap / (0.1 * last.travel)
+            rho = rho0 * self.ks_gap / (0.1 * last.travel)
             self.progress(
                 f"  warning: the KS soft maximum over-estimates the travel by "
-                f"{self._gap * 1e3:.3g} mm at No. {n} ({last.travel * 1e3:.3g} mm): the "
+                f"{self.ks_gap * 1e3:.3g} mm at No. {n} ({last.travel * 1e3:.3g} mm): the "
                 f"travels are far below the limit; raise [pareto] ks_rho ({rho0:g}) to "
                 f"about {float(f'{rho:.2g}'):g}"
             )

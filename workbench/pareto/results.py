@@ -172,7 +172,15 @@ class Front:
 
     @classmethod
     def from_json(cls, data: dict[str, Any], source: str = "") -> Front:
-        """A front back from :meth:`to_json` (e.g. ``results/<design>/pareto_<system>.json``)."""
+        """A front back from :meth:`to_json` (e.g. ``results/<design>/pareto_<system>.json``).
+
+        Parameters
+        ----------
+        data : dict
+            The stored front.
+        source : str
+            Where it was read from, for the error message.
+        """
         try:
             bounds = data["bounds"]
             controlled = "k1" in bounds
@@ -222,7 +230,18 @@ class Front:
 
 
 def flag_dominated(points: list[FrontPoint]) -> list[FrontPoint]:
-    """Flag optimal points that another optimal point dominates (not silently dropped)."""
+    """Flag optimal points that another optimal point dominates (not silently dropped).
+
+    Parameters
+    ----------
+    points : list of FrontPoint
+        The front's points.
+
+    Returns
+    -------
+    list of FrontPoint
+        The points with ``dominated`` set.
+    """
     ok = [p for p in points if p.status == "optimal"]
     out = []
     for p in points:

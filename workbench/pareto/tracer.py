@@ -23,7 +23,7 @@ import numpy as np
 from workbench.errors import InputError
 from workbench.pareto.settings import TRAVEL_TOL
 
-__all__ = ["TracedProblem", "EpsilonTracer"]
+__all__ = ["TracedProblem", "TracerDefaults", "EpsilonTracer"]
 
 #: (point number, ε (m), answer or ``None``, Ipopt iterations, start time (s)) -> a point.
 Record = Callable[[int, float, Any, int, float], Any]
@@ -127,6 +127,62 @@ class TracedProblem(Protocol):
             Its point number.
         """
         ...
+
+
+class TracerDefaults:
+    """The hooks of :class:`TracedProblem` a problem may leave as they are.
+
+    No corner starts, no fall-back for No. 1, no extra starts for No. N, nothing to
+    report after it, no KS gap brought along.
+    """
+
+    last_gap: float | None = None
+
+    def corner_starts(self) -> list[np.ndarray]:
+        """No corner starts.
+
+        Returns
+        -------
+        list
+            Empty.
+        """
+        return []
+
+    def refine_fallback(self, first: Any) -> Any:
+        """No. 1 unchanged where its refine found nothing better.
+
+        Parameters
+        ----------
+        first : object
+            The least-travel answer.
+
+        Returns
+        -------
+        object
+            ``first``.
+        """
+        return first
+
+    def limit_starts(self) -> tuple[list[np.ndarray], int]:
+        """No extra starts for No. N.
+
+        Returns
+        -------
+        starts, iterations
+            ``[]`` and 0.
+        """
+        return [], 0
+
+    def after_limit(self, last: Any, n: int) -> None:
+        """Nothing to report once No. N is solved.
+
+        Parameters
+        ----------
+        last : object or None
+            No. N's answer.
+        n : int
+            Its point number.
+        """
 
 
 @dataclass

@@ -290,3 +290,36 @@ def test_robust_semi_active_points_are_compass_optima_on_the_exact_models(semi_t
                 and ans.objective < p.objective * (1 - 3e-5)
             )
             assert not better, (p.point, d, ans.objective - p.objective)
+
+
+def test_a_robust_front_with_multiple_shooting_agrees_with_single_shooting():
+    """Every transcription serves the robust front: with multiple shooting (2 segments per
+    scenario, the scenarios' transcriptions stacked in the one NLP, each with its own
+    segment states and continuity constraints) the anchors are optimal and No. N, the
+    least worst TFE at the travel limit, is single shooting's within 1e-5 (measured on
+    this case: worst TFE 2.6e-8, worst travel 5.9e-7, k1 9.7e-7, k2 1.3e-8 relative).
+    No. 1 from one random start is not compared: there the two NLPs stop at different
+    local optima of the least worst travel (1.09 against 1.32 mm; with two starts and
+    three points every point agrees within 2e-6)."""
+    design = _short_design()
+    fronts = {}
+    for tr in ("single_shooting", "multiple_shooting"):
+        problem = RobustProblem(
+            design,
+            "ideal",
+            MASSES,
+            "worst",
+            points=2,
+            starts=1,
+            spread_seeds=0,
+            transcription=tr,
+            segments=2,
+        )
+        assert problem.evaluation == ("map" if tr == "single_shooting" else "stacked")
+        fronts[tr] = problem.trace()
+    ss, ms = fronts["single_shooting"], fronts["multiple_shooting"]
+    assert all(p.status == "optimal" for p in ms.points)
+    assert all(max(p.travels) <= p.epsilon * (1 + 1e-12) for p in ms.points)
+    a, b = ss.points[-1], ms.points[-1]
+    for key in ("objective", "travel", "k1", "k2"):
+        assert getattr(b, key) == pytest.approx(getattr(a, key), rel=1e-5), key

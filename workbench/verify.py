@@ -22,6 +22,7 @@ more evaluations is no check one runs).
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -155,6 +156,18 @@ def rule_region(problem: Any, scan: int = SCAN) -> dict[str, list[float]]:
     keeps_margin`, no simulation); the bounding box of the points that keep the rule,
     one scan cell wider each side and clipped to the bounds. The whole bounds when no
     scanned point keeps it.
+
+    Parameters
+    ----------
+    problem : ParetoProblem
+        The problem the front was traced with (its ``gains``, ``evaluator``, ``settings``).
+    scan : int
+        Grid points per scaled gain.
+
+    Returns
+    -------
+    dict
+        ``{"k1": [lo, hi], "k2": [lo, hi]}``, N/m and N s/m.
     """
     xs = np.linspace(0.0, 1.0, scan)
     keep = np.zeros((scan, scan), dtype=bool)
@@ -256,8 +269,6 @@ def _design_grid_check(
     problem: Any, front: Any, n: int, tolerance: float, say: Callable[[str], None]
 ) -> GridCheck:
     """:func:`grid_check` for a front over the seat's own parameters (module docstring)."""
-    import itertools
-
     space = problem.space
     if space.size > 2:
         raise InputError(

@@ -11,13 +11,9 @@ from workbench.cli.common import log, output_lock, print_json
 from workbench.errors import InputError
 from workbench.idealisations import VARIANTS, trace_variants, write_variants
 from workbench.report import write_front, write_grid_check
-from workbench.robust import (
-    OBJECTIVES,
-    RobustProblem,
-    own_fronts,
-    parse_robust,
-    write_robust_report,
-)
+from workbench.robust import OBJECTIVES, RobustProblem
+from workbench.robust_front import parse_robust
+from workbench.robust_report import own_fronts, write_robust_report
 from workbench.studies import load_design
 from workbench.verify import grid_check
 

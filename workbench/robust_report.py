@@ -8,8 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from workbench import plots
-from workbench.outputs import write_text
-from workbench.report import save_figure, write_json
+from workbench.outputs import save_figure, write_json, write_text
 from workbench.robust_front import RobustFront
 from workbench.studies import Design
 

@@ -2,10 +2,13 @@
 sections with typed getters that refuse what they do not know, and writing resolved
 documents back as TOML that :mod:`tomllib` reads to the same dict.
 
-:class:`Section` is the one section reader of the workbench's file kinds: one table of a
-file, read key by key (:meth:`Section.get`, :meth:`Section.number` with its unit and
-lower bound), then :meth:`Section.finish` refuses every key that was not read, naming the
-file, the table and the keys it knows.
+:class:`Section` is the one section reader of the workbench's file kinds (design files,
+studies, ``[signals]`` tables, body files read by :func:`read_json`): one table of a file,
+read key by key (:meth:`Section.get`, :meth:`Section.number` with its unit and lower
+bound, :meth:`Section.positive`, :meth:`Section.pair`, :meth:`Section.numbers`), then
+:meth:`Section.finish` refuses every key that was not read (or :meth:`Section.expect`
+every key not among those given), naming the file, the table and the keys it knows. Each
+file kind names its keys in its own style (``[excitation] rms``, ``key 'signals.x'``).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import math
 import os
 import re
 import tomllib
+from collections.abc import Iterable
 from datetime import date, datetime
 from datetime import time as dtime
 from pathlib import Path
@@ -22,7 +26,7 @@ from typing import Any
 
 from workbench.errors import InputError
 
-__all__ = ["NUMBER", "Section", "kind_name", "read_toml", "toml_dumps"]
+__all__ = ["NUMBER", "Section", "kind_name", "read_json", "read_toml", "toml_dumps"]
 
 #: The types a TOML number reads as (an integer is accepted where a number is expected).
 NUMBER = (int, float)
@@ -68,31 +72,107 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
         raise InputError("not a text file", str(path)) from None
 
 
-class Section:
-    """Typed access to one table of a TOML file, refusing what it does not know.
+def read_json(path: str | Path, what: str) -> dict[str, Any]:
+    """The one JSON object of a JSON file (e.g. a body file), to read as a :class:`Section`.
 
-    Every refusal is an :class:`InputError` ``[<where>] <key>: <message>`` naming the
-    file.
+    Parameters
+    ----------
+    path
+        The file.
+    what
+        What the file is, for the messages (``"body"``).
+
+    Raises
+    ------
+    InputError
+        ``<what> file not found``, ``not a JSON <what> file: …`` or ``a <what> file holds
+        one JSON object``, naming the file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{what} file not found", str(path))
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"not a JSON {what} file: {exc}", str(path)) from None
+    if not isinstance(data, dict):
+        raise InputError(f"a {what} file holds one JSON object", str(path))
+    return data
+
+
+class Section:
+    """Typed access to one table of a user's file, refusing what it does not know.
+
+    Every refusal is an :class:`InputError` naming the file and the key, the key labelled
+    in the file kind's own way (``style``):
+
+    ========= ============================== =======================================
+    style     a key is named                 used by
+    ========= ============================== =======================================
+    ``table`` ``[<where>] <key>``            design files, apparent-mass studies
+    ``key``   ``key '<where>.<key>'``        force-map studies, ``[signals]``, body
+              (``key '<key>'`` at the top)   files (JSON)
+    ``path``  ``<where>.<key>``              a table inside a table of the ``table``
+                                             style: ``where`` is that table's label,
+                                             e.g. ``[excitation] events[0]``
+    ========= ============================== =======================================
+
+    and the refusal reads ``<label>: <message>``, or ``<label> = <value>; <message>``
+    where it names the value given (:meth:`error`).
 
     Parameters
     ----------
     data : Any
         The table (anything else is refused: ``[<where>] must be a table``).
     where : str
-        The table's name in the messages, e.g. ``"excitation"`` or ``"loop.deflection"``.
-    source : pathlib.Path
-        The file, for the messages.
+        The table's name in the messages, e.g. ``"excitation"`` or ``"loop.deflection"``
+        (``""``: the file's top level, in the ``key`` style).
+    source : pathlib.Path or str or None
+        The file, for the messages (``None``: the caller names it).
+    style : str
+        ``"table"`` (the default), ``"key"`` or ``"path"``, see above.
     """
 
-    def __init__(self, data: Any, where: str, source: Path) -> None:
-        if not isinstance(data, dict):
-            raise InputError(f"[{where}] must be a table", str(source))
-        self.data = dict(data)
+    def __init__(
+        self, data: Any, where: str, source: Path | str | None, style: str = "table"
+    ) -> None:
+        if style not in _STYLES:
+            raise ValueError(f"style {style!r}: expected one of {list(_STYLES)}")
         self.where = where
         self.source = source
+        self.style = style
+        if not isinstance(data, dict):
+            got = "" if style == "table" else f", got {type(data).__name__} {data!r}"
+            raise InputError(f"{self.label()} must be a table{got}", self._file())
+        self.data = dict(data)
         self.used: set[str] = set()
 
-    def error(self, key: str, message: str) -> InputError:
+    def _file(self) -> str | None:
+        return None if self.source is None else str(self.source)
+
+    def label(self, key: str | None = None) -> str:
+        """How the messages name ``key`` of this table (or, without a key, the table).
+
+        Parameters
+        ----------
+        key : str or None
+            The key, or ``None`` for the table itself.
+
+        Returns
+        -------
+        str
+            E.g. ``[excitation] rms``, ``key 'signals.sample_rate'``, ``[excitation]
+            events[0].time``.
+        """
+        if self.style == "table":
+            return f"[{self.where}]" if key is None else f"[{self.where}] {key}"
+        if key is None:
+            path = self.where or "top level"
+        else:
+            path = f"{self.where}.{key}" if self.where else key
+        return f"key '{path}'" if self.style == "key" else path
+
+    def error(self, key: str, message: str, value: str | None = None) -> InputError:
         """The refusal of ``key`` of this table (to raise).
 
         Parameters
@@ -101,13 +181,18 @@ class Section:
             The key refused.
         message : str
             What is wrong and what was expected.
+        value : str or None
+            The value given, as the message shows it (with its unit), or ``None``.
 
         Returns
         -------
         InputError
-            ``[<where>] <key>: <message>``, naming the file.
+            ``<label>: <message>`` (e.g. ``[<where>] <key>: <message>``), or
+            ``<label> = <value>; <message>``, naming the file.
         """
-        return InputError(f"[{self.where}] {key}: {message}", str(self.source))
+        if value is not None:
+            return InputError(f"{self.label(key)} = {value}; {message}", self._file())
+        return InputError(f"{self.label(key)}: {message}", self._file())
 
     def has(self, key: str) -> bool:
         """Whether the table gives ``key``.
@@ -194,7 +279,7 @@ class Section:
         InputError
             Not a number, not finite, or below the bound.
         """
-        value = self.get(key, NUMBER, default, what=f"a number{f' in {unit}' if unit else ''}")
+        value = self.get(key, NUMBER, default, what=f"a number{_in(unit)}")
         if value is None:
             return value
         if not math.isfinite(value):
@@ -204,8 +289,116 @@ class Section:
             raise self.error(key, f"{value} {unit} is impossible; expected {rel} {minimum} {unit}")
         return value
 
+    def positive(
+        self, key: str, default: Any = ..., unit: str = "", integer: bool = False
+    ) -> float | int:
+        """A finite number above zero in ``unit`` (or a whole number ≥ 1).
+
+        Parameters
+        ----------
+        key : str
+            The key (marked as read).
+        default : Any
+            The value when the key is absent (returned as is); ``...``: required.
+        unit : str
+            The unit, for the messages (``""`` for a pure number).
+        integer : bool
+            Whether a whole number is expected (``4`` or ``4.0``; returned as ``int``).
+
+        Returns
+        -------
+        float or int
+            The value, in ``unit``, or ``default``.
+
+        Raises
+        ------
+        InputError
+            ``expected a positive number in <unit>, got <type> <value>``, or
+            ``<label> = <value> <unit>; expected a positive finite number`` (``… a
+            positive integer``).
+        """
+        what = "a positive integer" if integer else f"a positive number{_in(unit)}"
+        value = self.get(key, NUMBER, default, what=what)
+        if key not in self.data:
+            return value
+        ok = math.isfinite(value) and value > 0 and (value.is_integer() or not integer)
+        if not ok:
+            expected = "a positive integer" if integer else "a positive finite number"
+            shown = f"{self.data[key]!r}{f' {unit}' if unit else ''}"
+            raise self.error(key, f"expected {expected}", value=shown)
+        return int(value) if integer else value
+
+    def pair(self, key: str, unit: str, default: Any = ...) -> tuple[float, float] | Any:
+        """A pair ``[lower, upper]`` of finite numbers in ``unit``, 0 < lower < upper.
+
+        Parameters
+        ----------
+        key : str
+            The key (marked as read).
+        unit : str
+            The unit, for the messages (e.g. ``"Hz"``).
+        default : Any
+            The value when the key is absent (returned as is, e.g. ``None``); ``...``:
+            required.
+
+        Returns
+        -------
+        tuple of float
+            (lower, upper), in ``unit``, or ``default``.
+
+        Raises
+        ------
+        InputError
+            ``<label> = <value>; expected [lower, upper] in <unit>`` (not two numbers) or
+            ``<label> = [lo, hi] <unit>; expected 0 < lower < upper``.
+        """
+        expected = f"[lower, upper]{_in(unit)}"
+        value = self.get(key, (list, tuple), default, what=expected)
+        if key not in self.data:
+            return value
+        if len(value) != 2 or not all(_is_number(v) for v in value):
+            raise self.error(key, f"expected {expected}", value=repr(value))
+        lo, hi = float(value[0]), float(value[1])
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+            raise self.error(key, "expected 0 < lower < upper", value=f"[{lo:g}, {hi:g}] {unit}")
+        return lo, hi
+
+    def numbers(self, key: str, unit: str, default: Any = ...) -> tuple[float, ...] | Any:
+        """A non-empty list of numbers in ``unit`` (an element is refused as ``<key>[i]``).
+
+        Parameters
+        ----------
+        key : str
+            The key (marked as read).
+        unit : str
+            The unit, for the messages (e.g. ``"kg"``).
+        default : Any
+            The value when the key is absent (returned as is); ``...``: required.
+
+        Returns
+        -------
+        tuple of float
+            The numbers, in ``unit``, or ``default``.
+
+        Raises
+        ------
+        InputError
+            Not a non-empty list, or an element not a number.
+        """
+        value = self.get(key, list, default, what=f"a non-empty list of numbers{_in(unit)}")
+        if key not in self.data:
+            return value
+        if not value:
+            raise self.error(key, f"expected a non-empty list of numbers{_in(unit)}, got []")
+        for i, v in enumerate(value):
+            if not _is_number(v):
+                raise self.error(
+                    f"{key}[{i}]", f"expected a number{_in(unit)}, got {type(v).__name__} {v!r}"
+                )
+        return tuple(float(v) for v in value)
+
     def table(self, key: str, default: Any = ...) -> Section:
-        """The sub-table ``key`` as a section ``[<where>.<key>]``.
+        """The sub-table ``key`` as a section ``[<where>.<key>]`` (of the same style).
 
         Parameters
         ----------
@@ -218,21 +411,66 @@ class Section:
         -------
         Section
         """
-        return Section(self.get(key, dict, default), f"{self.where}.{key}", self.source)
+        where = f"{self.where}.{key}" if self.where else key
+        return Section(self.get(key, dict, default), where, self.source, self.style)
 
-    def finish(self) -> None:
-        """Refuse every key of the table that was not read.
+    def expect(self, keys: Iterable[str], context: str = "") -> None:
+        """Accept the keys ``keys`` (read or not) and refuse now every other key.
+
+        For a table whose keys are read only in some cases: the refusal lists all of
+        them. :meth:`finish` afterwards refuses nothing more.
+
+        Parameters
+        ----------
+        keys : iterable of str
+            Every key the table may hold.
+        context : str
+            Said after the unknown keys, e.g. ``"for method 'savgol'"`` (``""``: nothing).
 
         Raises
         ------
         InputError
-            ``unknown key; expected one of [<the keys read>]`` for the first unknown key.
+            As :meth:`finish`.
+        """
+        self.used |= set(keys)
+        self.finish(context)
+
+    def finish(self, context: str = "") -> None:
+        """Refuse every key of the table that was not read.
+
+        Parameters
+        ----------
+        context : str
+            Said after the unknown keys, e.g. ``"for method 'savgol'"`` (``""``: nothing).
+
+        Raises
+        ------
+        InputError
+            ``unknown key; expected one of [<the keys read>]`` for the first unknown key;
+            in the ``key`` style ``unknown key(s) ['<where>.<key>', …]; expected some of
+            ['<key>', …]`` naming every unknown key.
         """
         unknown = sorted(set(self.data) - self.used)
-        if unknown:
-            raise self.error(
-                unknown[0], f"unknown key; expected one of {sorted(self.used)}".replace("'", "")
-            )
+        if not unknown:
+            return
+        extra = f" {context}" if context else ""
+        if self.style == "key":
+            paths = [f"{self.where}.{k}" if self.where else k for k in unknown]
+            message = f"unknown key(s) {paths}{extra}; expected some of {sorted(self.used)}"
+        else:
+            message = f"unknown key{extra}; expected one of {sorted(self.used)}".replace("'", "")
+        raise self.error(unknown[0], message)
+
+
+_STYLES = ("table", "key", "path")
+
+
+def _in(unit: str) -> str:
+    return f" in {unit}" if unit else ""
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, NUMBER) and not isinstance(value, bool)
 
 
 def _tuple(kind: type | tuple[type, ...]) -> tuple[type, ...]:

@@ -3,15 +3,13 @@
 
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from workbench.actuators.muscle import MODELS
 from workbench.errors import InputError
-from workbench.tomlfile import read_toml
+from workbench.tomlfile import Section, read_toml
 
 __all__ = ["ForceMapStudy", "PairSettings", "load_study"]
 
@@ -25,7 +23,6 @@ _TOP_KEYS = {
     "inner_radius",
     "description",
 }
-_PAIR_KEYS = {"tau", "bias_pressure", "max_pressure", "stroke"}
 
 
 @dataclass(frozen=True)
@@ -84,16 +81,6 @@ class ForceMapStudy:
     description: str = ""
 
 
-def _positive(spec: dict[str, Any], key: str, where: str, section: str = "") -> float:
-    label = f"{section}.{key}" if section else key
-    value = spec[key]
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"key {label!r} = {value!r}: expected a number", where)
-    if not (math.isfinite(value) and value > 0):
-        raise InputError(f"key {label!r} = {value!r}: expected a positive finite number", where)
-    return float(value)
-
-
 def load_study(path: str | Path, data_root: str | Path | None = None) -> ForceMapStudy:
     """Read and validate a force-map study.
 
@@ -114,34 +101,23 @@ def load_study(path: str | Path, data_root: str | Path | None = None) -> ForceMa
         or bad value, missing map file; the message names the file and the key.
     """
     path = Path(path)
-    where = str(path)
-    spec = read_toml(path, "study")
-    unknown = set(spec) - _TOP_KEYS - {"pair"}
-    if unknown:
-        raise InputError(
-            f"unknown key(s) {sorted(unknown)}; expected some of {sorted(_TOP_KEYS | {'pair'})}",
-            where,
-        )
-    if spec.get("kind") != "force_map":
-        raise InputError(f"key 'kind' = {spec.get('kind')!r}: expected 'force_map'", where)
-    for key in ("model", "file", "rest_length"):
-        if key not in spec:
-            raise InputError(f"missing key {key!r}", where)
-    model = spec["model"]
+    top = Section(read_toml(path, "study"), "", path, "key")
+    top.expect(_TOP_KEYS | {"pair"})
+    kind = top.get("kind", str, None, "'force_map'")
+    if kind != "force_map":
+        raise top.error("kind", "expected 'force_map'", value=repr(kind))
+    model = top.get("model", str, what=f"one of {list(MODELS)}")
     if model not in MODELS:
-        raise InputError(f"key 'model' = {model!r}: expected one of {list(MODELS)}", where)
-    rest_length = _positive(spec, "rest_length", where)
-    inner_radius = None
-    if "inner_radius" in spec:
-        inner_radius = _positive(spec, "inner_radius", where)
-    elif model == "tondu_lopez":
-        raise InputError("missing key 'inner_radius' (m): model 'tondu_lopez' needs it", where)
-    pair = _pair_settings(spec, where)
-    name = spec.get("name", path.stem)
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-        raise InputError(f"key 'name' = {name!r}: expected letters, digits, '_', '-', '.'", where)
-    data_file = _map_file(spec, path, data_root, where)
-    description = spec.get("description", "")
+        raise top.error("model", f"expected one of {list(MODELS)}", value=repr(model))
+    rest_length = top.positive("rest_length", unit="m")
+    inner_radius = top.positive("inner_radius", None, "m")
+    if inner_radius is None and model == "tondu_lopez":
+        raise InputError("missing key 'inner_radius' (m): model 'tondu_lopez' needs it", str(path))
+    pair = _pair_settings(top)
+    name = top.get("name", str, path.stem, "letters, digits, '_', '-', '.'")
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+        raise top.error("name", "expected letters, digits, '_', '-', '.'", value=repr(name))
+    data_file = _map_file(top, path, data_root)
     return ForceMapStudy(
         path=path,
         name=name,
@@ -150,41 +126,35 @@ def load_study(path: str | Path, data_root: str | Path | None = None) -> ForceMa
         rest_length=rest_length,
         inner_radius=inner_radius,
         pair=pair,
-        description=str(description),
+        description=str(top.data.get("description", "")),
     )
 
 
-def _pair_settings(spec: dict[str, Any], where: str) -> PairSettings:
+#: The units of the ``[pair]`` keys.
+_PAIR_UNITS = {"tau": "s", "bias_pressure": "Pa", "max_pressure": "Pa", "stroke": "m"}
+
+
+def _pair_settings(top: Section) -> PairSettings:
     """The ``[pair]`` table (positive values, the bias at most half the valve limit)."""
-    pair_spec = spec.get("pair", {})
-    if not isinstance(pair_spec, dict):
-        raise InputError("key 'pair' must be a table", where)
-    unknown = set(pair_spec) - _PAIR_KEYS
-    if unknown:
-        expected = sorted(f"pair.{k}" for k in _PAIR_KEYS)
-        raise InputError(
-            f"unknown key(s) {sorted(f'pair.{k}' for k in unknown)}; expected some of {expected}",
-            where,
-        )
-    pair = PairSettings(**{k: _positive(pair_spec, k, where, "pair") for k in pair_spec})
+    sec = top.table("pair", {})
+    sec.expect(_PAIR_UNITS)
+    pair = PairSettings(**{k: sec.positive(k, unit=_PAIR_UNITS[k]) for k in sec.data})
     if pair.bias_pressure > pair.max_pressure / 2:
-        raise InputError(
-            f"key 'pair.bias_pressure' = {pair.bias_pressure}: must not exceed "
-            f"pair.max_pressure / 2 = {pair.max_pressure / 2} Pa",
-            where,
+        raise sec.error(
+            "bias_pressure",
+            f"must not exceed pair.max_pressure / 2 = {pair.max_pressure / 2} Pa",
+            value=repr(pair.bias_pressure),
         )
     return pair
 
 
-def _map_file(spec: dict[str, Any], path: Path, data_root: str | Path | None, where: str) -> Path:
+def _map_file(top: Section, path: Path, data_root: str | Path | None) -> Path:
     """The map file: in ``data_root`` (or its sub-folder named like the study's), else
     in the study's ``data_root`` relative to the study file."""
-    file = spec["file"]
-    if not isinstance(file, str) or not file:
-        raise InputError(f"key 'file' = {file!r}: expected a file name", where)
-    study_root = spec.get("data_root", ".")
-    if not isinstance(study_root, str):
-        raise InputError(f"key 'data_root' = {study_root!r}: expected a path", where)
+    file = top.get("file", str, what="a file name")
+    if not file:
+        raise top.error("file", "expected a file name", value=repr(file))
+    study_root = top.get("data_root", str, ".", "a path")
     if data_root is not None:
         root = Path(data_root)
         candidates = [root / file, root / Path(study_root).name / file]
@@ -193,8 +163,7 @@ def _map_file(spec: dict[str, Any], path: Path, data_root: str | Path | None, wh
         candidates = [root / file]
     data_file = next((c for c in candidates if c.is_file()), None)
     if data_file is None:
-        raise InputError(
-            f"key 'file': map file {file!r} not found (looked in {[str(c) for c in candidates]})",
-            where,
+        raise top.error(
+            "file", f"map file {file!r} not found (looked in {[str(c) for c in candidates]})"
         )
     return data_file

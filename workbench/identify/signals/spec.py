@@ -9,11 +9,11 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 from workbench.errors import InputError
+from workbench.tomlfile import Section
 
 __all__ = [
     "INPUT_UNITS",
@@ -232,17 +232,6 @@ class SignalSpec:
         }
 
 
-def _positive(value: Any, where: str, source: str | None, *, integer: bool = False) -> Any:
-    ok = isinstance(value, int | float) and not isinstance(value, bool)
-    ok = ok and math.isfinite(float(value)) and value > 0
-    if ok and integer and not float(value).is_integer():
-        ok = False
-    if not ok:
-        kind = "a positive integer" if integer else "a positive number"
-        raise InputError(f"{where} must be {kind}, got {value!r}", source)
-    return int(value) if integer else float(value)
-
-
 def unit_factor(quantity: str, unit: str, where: str = "", source: str | None = None) -> float:
     """Factor from a unit of ``t``, ``x``, ``v`` or ``F`` to SI.
 
@@ -320,44 +309,28 @@ def input_unit_factor(
     return accepted[unit]
 
 
-def _velocity_filter(raw: Any, where: str, source: str | None) -> VelocityFilter:
-    if not isinstance(raw, dict):
-        raise InputError(f"key '{where}' must be a table with a 'method', got {raw!r}", source)
-    method = raw.get("method")
+def _velocity_filter(spec: Section) -> VelocityFilter:
+    """``velocity_filter``: the method and its own keys."""
+    sec = spec.table("velocity_filter")
+    methods = list(_VELOCITY_METHODS)
+    method = sec.get("method", str, what=f"one of {methods}")
     if method not in _VELOCITY_METHODS:
-        raise InputError(
-            f"key '{where}.method': {method!r}; expected one of {list(_VELOCITY_METHODS)}", source
-        )
+        raise sec.error("method", f"{method!r}; expected one of {methods}")
     allowed = {
         "butterworth": {"method", "cutoff_hz", "order"},
         "savgol": {"method", "window_s", "polyorder"},
         "central": {"method"},
     }[method]
-    extra = set(raw) - allowed
-    if extra:
-        raise InputError(
-            f"key '{where}': unknown key(s) {sorted(extra)} for method {method!r}; expected "
-            f"some of {sorted(allowed)}",
-            source,
-        )
+    sec.expect(allowed, f"for method {method!r}")
     if method == "butterworth":
-        if "cutoff_hz" not in raw:
-            raise InputError(f"key '{where}.cutoff_hz' missing (Butterworth corner, Hz)", source)
+        cutoff = sec.positive("cutoff_hz", unit="Hz")  # the Butterworth corner
         return VelocityFilter(
-            method,
-            cutoff_hz=_positive(raw["cutoff_hz"], f"key '{where}.cutoff_hz'", source),
-            order=_positive(raw.get("order", 4), f"key '{where}.order'", source, integer=True),
+            method, cutoff_hz=cutoff, order=sec.positive("order", 4, integer=True)
         )
     if method == "savgol":
-        if "window_s" not in raw:
-            raise InputError(f"key '{where}.window_s' missing (window length, s)", source)
-        poly = raw.get("polyorder", 3)
-        poly = _positive(poly, f"key '{where}.polyorder'", source, integer=True)
-        return VelocityFilter(
-            method,
-            window_s=_positive(raw["window_s"], f"key '{where}.window_s'", source),
-            polyorder=poly,
-        )
+        window = sec.positive("window_s", unit="s")  # the window's length
+        poly = sec.positive("polyorder", 3, integer=True)
+        return VelocityFilter(method, window_s=window, polyorder=poly)
     return VelocityFilter("central")
 
 
@@ -395,25 +368,16 @@ def parse_signal_spec(
         For an unknown key, quantity or unit, a repeated quantity, a missing ``x`` or
         ``F``, a non-positive rate, a bad trim or split; the message names the key.
     """
-    if not isinstance(raw, dict):
-        raise InputError(f"key '{where}' must be a table, got {raw!r}", source)
-    unknown = set(raw) - set(_SPEC_KEYS)
-    if unknown:
-        raise InputError(
-            f"key '{where}': unknown key(s) {sorted(unknown)}; expected some of "
-            f"{sorted(_SPEC_KEYS)}",
-            source,
-        )
+    sec = Section(raw, where, source, "key")
+    sec.expect(_SPEC_KEYS)
     columns = _columns(raw, where, source, required)
     units = _units(raw, columns, where, source, input_unit)
     kw: dict[str, Any] = {"columns": columns, "units": units}
     kw.update(_csv_layout(raw, where, source))
-    kw.update(_rates(raw, columns, where, source))
-    if "velocity_filter" in raw:
-        kw["velocity_filter"] = _velocity_filter(
-            raw["velocity_filter"], f"{where}.velocity_filter", source
-        )
-    kw.update(_trim_and_split(raw, where, source))
+    kw.update(_rates(sec, columns))
+    if sec.has("velocity_filter"):
+        kw["velocity_filter"] = _velocity_filter(sec)
+    kw.update(_trim_and_split(sec))
     if "u_tolerance" in raw:
         tol = raw["u_tolerance"]
         if not isinstance(tol, int | float) or isinstance(tol, bool) or not tol >= 0:
@@ -525,34 +489,27 @@ def _csv_layout(raw: dict[str, Any], where: str, source: str | None) -> dict[str
     return kw
 
 
-def _rates(
-    raw: dict[str, Any], columns: dict[str, str], where: str, source: str | None
-) -> dict[str, Any]:
+def _rates(sec: Section, columns: dict[str, str]) -> dict[str, Any]:
     """``sample_rate``, ``sample_rates`` and ``resample`` (Hz)."""
     kw: dict[str, Any] = {}
-    if "sample_rate" in raw:
-        kw["sample_rate"] = _positive(raw["sample_rate"], f"key '{where}.sample_rate'", source)
-    if "sample_rates" in raw:
-        rates = raw["sample_rates"]
-        if not isinstance(rates, dict):
-            raise InputError(f"key '{where}.sample_rates' must be a table quantity = Hz", source)
-        out = {}
-        for qty, rate in rates.items():
+    if sec.has("sample_rate"):
+        kw["sample_rate"] = sec.positive("sample_rate", unit="Hz")
+    if sec.has("sample_rates"):
+        rates = sec.table("sample_rates")
+        for qty in rates.data:
             if qty not in columns.values():
-                raise InputError(
-                    f"key '{where}.sample_rates.{qty}': {qty!r} is not among the mapped "
-                    f"quantities {sorted(columns.values())}",
-                    source,
+                raise rates.error(
+                    qty, f"{qty!r} is not among the mapped quantities {sorted(columns.values())}"
                 )
-            out[qty] = _positive(rate, f"key '{where}.sample_rates.{qty}'", source)
-        kw["sample_rates"] = out
-    if "resample" in raw:
-        kw["resample"] = _positive(raw["resample"], f"key '{where}.resample'", source)
+        kw["sample_rates"] = {qty: rates.positive(qty, unit="Hz") for qty in rates.data}
+    if sec.has("resample"):
+        kw["resample"] = sec.positive("resample", unit="Hz")
     return kw
 
 
-def _trim_and_split(raw: dict[str, Any], where: str, source: str | None) -> dict[str, Any]:
+def _trim_and_split(sec: Section) -> dict[str, Any]:
     """``trim`` ([start_s, end_s]) and ``split`` (a fraction or ``{ time_s = ... }``)."""
+    raw, where, source = sec.data, sec.where, sec.source
     kw: dict[str, Any] = {}
     if "trim" in raw:
         trim = raw["trim"]
@@ -567,12 +524,9 @@ def _trim_and_split(raw: dict[str, Any], where: str, source: str | None) -> dict
     if "split" in raw:
         split = raw["split"]
         if isinstance(split, dict):
-            if set(split) != {"time_s"}:
-                raise InputError(
-                    f"key '{where}.split': a table must hold exactly 'time_s', got {split!r}",
-                    source,
-                )
-            kw["split_time_s"] = _positive(split["time_s"], f"key '{where}.split.time_s'", source)
+            table = sec.table("split")
+            table.expect({"time_s"})
+            kw["split_time_s"] = table.positive("time_s", unit="s")
         else:
             ok = isinstance(split, int | float) and not isinstance(split, bool)
             if not ok or not 0 < split < 1:

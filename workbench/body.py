@@ -19,7 +19,6 @@ none; docs/science.md §1). :func:`seated_z_4dof` is a published vertical model.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field, replace
@@ -29,6 +28,7 @@ from typing import Literal
 import numpy as np
 
 from workbench.errors import InputError
+from workbench.tomlfile import NUMBER, Section, read_json
 
 __all__ = [
     "Link",
@@ -454,91 +454,47 @@ def load_body_file(path: str | os.PathLike[str], axis: str | None = None) -> Bod
         :class:`BodyModel` refuses.
     """
     path = Path(path)
-    src = str(path)
-    data = _read_body_json(path)
-    if data["axis"] not in AXES:
-        raise InputError(f"key 'axis': {data['axis']!r}; expected one of {list(AXES)}", src)
-    if axis is not None and data["axis"] != axis:
-        raise InputError(
-            f"key 'axis': the body is for axis {data['axis']!r}, expected {axis!r}", src
-        )
-    masses = data["masses"]
-    if not isinstance(masses, list) or not masses:
-        raise InputError("key 'masses': expected a non-empty list of masses in kg", src)
-    masses = tuple(_body_number(m, f"masses[{i}]", src) for i, m in enumerate(masses))
-    links = _body_links(data["links"], src)
-    occupant = data.get("occupant_mass")
-    if occupant is not None:
-        occupant = _body_number(occupant, "occupant_mass", src)
-    names = data.get("mass_names", [])
-    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-        raise InputError("key 'mass_names': expected a list of strings", src)
+    sec = Section(read_json(path, "body"), "", path, "key")
+    sec.expect(_BODY_FILE_KEYS)
+    body_axis = sec.get("axis", str, what=f"one of {list(AXES)}")
+    if body_axis not in AXES:
+        raise sec.error("axis", f"{body_axis!r}; expected one of {list(AXES)}")
+    if axis is not None and body_axis != axis:
+        raise sec.error("axis", f"the body is for axis {body_axis!r}, expected {axis!r}")
+    masses = sec.numbers("masses", "kg")
+    links = _body_links(sec)
+    occupant = sec.get("occupant_mass", (*NUMBER, type(None)), None, what="a number in kg")
+    names = sec.get("mass_names", list, [], what="a list of strings")
+    if not all(isinstance(n, str) for n in names):
+        raise sec.error("mass_names", "expected a list of strings")
     if names and len(names) != len(masses):
-        raise InputError(f"key 'mass_names': {len(names)} names for {len(masses)} masses", src)
-    for key in ("name", "note"):
-        if not isinstance(data.get(key, ""), str):
-            raise InputError(f"key {key!r}: expected a string", src)
+        raise sec.error("mass_names", f"{len(names)} names for {len(masses)} masses")
+    name = sec.get("name", str, path.stem)
+    note = sec.get("note", str, f"body file {path.name}")
     try:
         return BodyModel(
             masses=masses,
             links=links,
-            axis=data["axis"],
-            name=data.get("name", path.stem),
+            axis=body_axis,
+            name=name,
             mass_names=tuple(names),
-            occupant_mass=occupant,
-            note=data.get("note", f"body file {path.name}"),
+            occupant_mass=None if occupant is None else float(occupant),
+            note=note,
         )
     except InputError as err:
-        raise InputError(str(err), src) from None
+        raise InputError(str(err), str(path)) from None
 
 
-def _read_body_json(path: Path) -> dict:
-    """The JSON object of a body file, its keys known and ``axis``, ``masses``, ``links`` there."""
-    src = str(path)
-    if not path.is_file():
-        raise InputError("body file not found", src)
-    try:
-        data = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"not a JSON body file: {exc}", src) from None
-    if not isinstance(data, dict):
-        raise InputError("a body file holds one JSON object", src)
-    unknown = sorted(set(data) - _BODY_FILE_KEYS)
-    if unknown:
-        raise InputError(f"key {unknown[0]!r}: unknown; expected {sorted(_BODY_FILE_KEYS)}", src)
-    for key in ("axis", "masses", "links"):
-        if key not in data:
-            raise InputError(f"key {key!r}: missing", src)
-    return data
-
-
-def _body_number(value: object, key: str, src: str) -> float:
-    """A body file's number (not a bool), else InputError naming the key."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"key {key!r}: expected a number, got {value!r}", src)
-    return float(value)
-
-
-def _body_links(items: object, src: str) -> tuple[Link, ...]:
+def _body_links(sec: Section) -> tuple[Link, ...]:
     """The ``links`` of a body file: ``{a, b (optional), c, d}`` objects."""
-    if not isinstance(items, list):
-        raise InputError("key 'links': expected a list of {a, b, c, d}", src)
+    items = sec.get("links", list, what="a list of {a, b, c, d}")
     links = []
     for i, item in enumerate(items):
-        key = f"links[{i}]"
-        if not isinstance(item, dict):
-            raise InputError(f"key {key!r}: expected an object {{a, b, c, d}}", src)
-        extra = sorted(set(item) - {"a", "b", "c", "d"})
-        if extra or "a" not in item:
-            what = f"{extra[0]!r} is unknown" if extra else "'a' is missing"
-            raise InputError(f"key {key!r}: {what}; expected a, b (optional), c, d", src)
-        ends = [item["a"], item.get("b")]
-        if (
-            any(isinstance(j, bool) or not isinstance(j, int | None) for j in ends)
-            or ends[0] is None
-        ):
-            raise InputError(f"key {key!r}: a and b must be mass indices (1-based)", src)
-        c = _body_number(item.get("c", 0.0), f"{key}.c", src)
-        d = _body_number(item.get("d", 0.0), f"{key}.d", src)
-        links.append(Link(ends[0], ends[1], c, d))
+        link = Section(item, f"links[{i}]", sec.source, "key")
+        link.expect(("a", "b", "c", "d"))
+        a = link.get("a", int, what="a mass index (1-based)")
+        b = link.get("b", (int, type(None)), None, what="a mass index (1-based), or none")
+        c = link.get("c", NUMBER, 0.0, what="a number in N/m")
+        d = link.get("d", NUMBER, 0.0, what="a number in N s/m")
+        links.append(Link(a, b, c, d))
     return tuple(links)

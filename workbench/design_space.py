@@ -16,7 +16,6 @@ The NLP works in scaled variables ξ ∈ [0, 1] per decision variable:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -25,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from workbench.errors import InputError
+from workbench.tomlfile import Section
 
 __all__ = ["DESIGN_UNITS", "GAIN_UNITS", "DesignSpace", "parse_design_bounds"]
 
@@ -60,26 +60,10 @@ def parse_design_bounds(value: Any, where: str) -> tuple[tuple[str, float, float
                 f"{where}: unknown name {name!r}; expected one of {list(DESIGN_UNITS)} "
                 "(the suspension's stiffness cs, N/m, and damping ds, N s/m)"
             )
-    out = []
-    for name, unit in DESIGN_UNITS.items():
-        if name not in value:
-            continue
-        b = value[name]
-        ok = (
-            isinstance(b, (list, tuple))
-            and len(b) == 2
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in b)
-        )
-        if not ok:
-            raise InputError(f"{where}: {name} = {b!r}; expected [lower, upper] in {unit}")
-        lo, hi = float(b[0]), float(b[1])
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-            raise InputError(
-                f"{where}: {name} = [{lo:g}, {hi:g}] {unit}; expected 0 < lower < upper "
-                "(a seat's stiffness and damping are positive)"
-            )
-        out.append((name, lo, hi))
-    return tuple(out)
+    sec = Section(dict(value), where, None, "path")
+    return tuple(
+        (name, *sec.pair(name, unit)) for name, unit in DESIGN_UNITS.items() if name in value
+    )
 
 
 @dataclass(frozen=True)

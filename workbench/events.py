@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import InputError
+from workbench.tomlfile import Section
 
 __all__ = ["Event", "KINDS", "SHAPES", "parse_events", "event_motion"]
 
@@ -190,36 +191,24 @@ def parse_events(raw: Any, where: str, source: str, record_length: float | None)
     out = []
     for i, item in enumerate(raw):
         key = f"{where}[{i}]"
-        if not isinstance(item, dict):
-            raise InputError(f"{key}: expected a table, got {item!r}", source)
-        unknown = sorted(set(item) - {"kind", "shape", "amplitude", "duration", "time", "ramp"})
-        if unknown:
-            raise InputError(
-                f"{key}: unknown key {unknown[0]!r}; expected kind, shape, amplitude, duration, "
-                "time, ramp",
-                source,
-            )
-        kind, shape = item.get("kind"), item.get("shape", "half_sine")
+        sec = Section(item, key, source, "path")
+        sec.expect(("kind", "shape", "amplitude", "duration", "time", "ramp"))
+        kind = sec.get("kind", str, what=f"one of {list(KINDS)}")
         if kind not in KINDS:
-            raise InputError(f"{key}.kind: {kind!r}; expected one of {list(KINDS)}", source)
+            raise sec.error("kind", f"{kind!r}; expected one of {list(KINDS)}")
+        shape = sec.get("shape", str, "half_sine", f"one of {list(SHAPES)}")
         if shape not in SHAPES:
-            raise InputError(f"{key}.shape: {shape!r}; expected one of {list(SHAPES)}", source)
-        vals = {}
-        for name in ("amplitude", "duration", "time", "ramp"):
-            v = item.get(name, 0.0 if name == "ramp" else None)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise InputError(f"{key}.{name}: {v!r}; expected a number", source)
-            vals[name] = float(v)
-        if not vals["duration"] > 0:
-            raise InputError(f"{key}.duration: {vals['duration']:g} s; expected > 0", source)
-        if vals["time"] < 0:
-            raise InputError(f"{key}.time: {vals['time']:g} s; expected >= 0", source)
-        if shape == "trapezoid" and "ramp" not in item:
-            vals["ramp"] = 0.1 * vals["duration"]
+            raise sec.error("shape", f"{shape!r}; expected one of {list(SHAPES)}")
+        vals = {
+            "amplitude": sec.number("amplitude", unit="m/s²"),
+            "duration": sec.number("duration", unit="s", minimum=0, exclusive=True),
+            "time": sec.number("time", unit="s", minimum=0),
+            "ramp": sec.number("ramp", None, "s"),
+        }
+        if vals["ramp"] is None:
+            vals["ramp"] = 0.1 * vals["duration"] if shape == "trapezoid" else 0.0
         if not 0 <= vals["ramp"] <= vals["duration"] / 2:
-            raise InputError(
-                f"{key}.ramp: {vals['ramp']:g} s; expected 0 to half the duration", source
-            )
+            raise sec.error("ramp", f"{vals['ramp']:g} s; expected 0 to half the duration")
         end = vals["time"] + vals["duration"]
         if record_length is not None and end > record_length:
             raise InputError(

@@ -96,6 +96,8 @@ TRANSCRIPTION = "single_shooting"  # README, design file reference
 SEGMENTS = 8  # the workbench's choice
 #: Ipopt iterations per solve.
 MAX_ITER = 40  # the workbench's choice
+#: Outer ε corrections per point after the exact re-evaluation (not a study key).
+CORRECTIONS = 4  # the workbench's choice
 #: Fresh records each front point is re-evaluated on.
 SPREAD_SEEDS = 20  # README, "How the front is traced": 20 fresh records
 #: Exact evaluations polishing each answer; ``None``: 24 with an nlp_element, else 0.

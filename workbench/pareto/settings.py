@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from workbench import defaults as D
 from workbench.errors import InputError
 from workbench.evaluation import MarginRule
 from workbench.pareto.transcription import TRANSCRIPTIONS
@@ -82,20 +83,20 @@ class ParetoSettings:
 
     k1_bounds: tuple[float, float]
     k2_bounds: tuple[float, float]
-    points: int = 10
-    starts: int = 3
-    seed: int = 0
-    margin: float | None = None
-    min_damping: float = 0.1
-    extra_delay: float = 0.005
-    smoothing: float = 0.05
-    ks_rho: float = 200.0
-    transcription: str = "single_shooting"
-    segments: int = 8
-    max_iter: int = 40
-    corrections: int = 4
-    spread_seeds: int = 20
-    polish: int | None = None
+    points: int = D.POINTS
+    starts: int = D.STARTS
+    seed: int = D.PARETO_SEED
+    margin: float | None = D.MARGIN
+    min_damping: float = D.MIN_DAMPING
+    extra_delay: float = D.EXTRA_DELAY
+    smoothing: float = D.SMOOTHING
+    ks_rho: float = D.KS_RHO
+    transcription: str = D.TRANSCRIPTION
+    segments: int = D.SEGMENTS
+    max_iter: int = D.MAX_ITER
+    corrections: int = D.CORRECTIONS
+    spread_seeds: int = D.SPREAD_SEEDS
+    polish: int | None = D.POLISH
     design_bounds: tuple[tuple[str, float, float], ...] = ()
     controlled: bool = True
 

@@ -35,7 +35,7 @@ from workbench.limits import (
     memory_estimate,
 )
 from workbench.outputs import plain_name, safe_stem
-from workbench.pareto import TRANSCRIPTIONS, ParetoSettings
+from workbench.pareto import ParetoSettings
 from workbench.record_input import RecordSource, record_spec
 from workbench.sensors import SensorSpec
 from workbench.studies.specs import (
@@ -288,14 +288,10 @@ def _pareto(sec: Section) -> dict[str, Any]:
         "spread_seeds": sec.get("spread_seeds", int, D.SPREAD_SEEDS),
         "polish": sec.get("polish", int, D.POLISH),
     }
-    if out["points"] < 2:
-        raise sec.error("points", f"{out['points']}; expected at least 2")
-    if out["starts"] < 1:
-        raise sec.error("starts", f"{out['starts']}; expected at least 1")
-    if out["transcription"] not in TRANSCRIPTIONS:
-        raise sec.error(
-            "transcription", f"{out['transcription']!r}; expected one of {TRANSCRIPTIONS}"
-        )
+    try:  # the settings' own checks (points, starts, transcription, the margin rule)
+        ParetoSettings(**out)
+    except InputError as err:
+        raise InputError(str(err), str(sec.source)) from None
     if out["segments"] < 1 or out["max_iter"] < 1:
         raise sec.error("segments", "segments and max_iter must be at least 1")
     if out["polish"] is not None and out["polish"] < 0:

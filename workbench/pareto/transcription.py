@@ -27,6 +27,7 @@ import numpy as np
 from workbench.callbacks import CachedCallback
 from workbench.closed_loop import JIT_OPTIONS, ClosedLoop
 from workbench.errors import InputError
+from workbench.ks import ks_max
 
 __all__ = [
     "TRANSCRIPTIONS",
@@ -64,11 +65,8 @@ def ks_soft_max(d: Any, scale: float, rho: float) -> tuple[Any, Any]:
         The soft maximum (units of ``d``) and the soft-max weights of z, the derivative
         of KS / L by z (a row of 2 n).
     """
-    z = ca.horzcat(d, -d) / scale
-    zmax = ca.mmax(z)
-    e = ca.exp(rho * (z - zmax))
-    ks = scale * (zmax + ca.log(ca.sum2(e)) / rho)
-    return ks, e / ca.sum2(e)
+    value, weights = ks_max(ca.horzcat(d, -d) / scale, rho)
+    return scale * value, weights
 
 
 @dataclass

@@ -10,6 +10,7 @@ import numpy as np
 import scipy.linalg
 
 from workbench.errors import InputError
+from workbench.ks import ks_max
 from workbench.stability.sampled import (
     DAMPING_RHO,
     DELAY_SEARCH_MAX,
@@ -311,10 +312,8 @@ class LinearisedLoop:
         if idx.size == 0:
             return 1.0, np.zeros(ng)
         zeta = damping_ratios(lam[idx])
-        zmin = float(zeta.min())
-        e = np.exp(-rho * (zeta - zmin))
-        value = zmin - math.log(e.sum()) / rho
-        wts = e / e.sum()
+        soft_max, wts = ks_max(-zeta, rho)  # the soft minimum is −KS(−ζ)
+        value = -soft_max
         grad = np.zeros(ng)
         for wt, i in zip(wts, idx, strict=True):
             if wt < 1e-12:

@@ -3,7 +3,8 @@
 Each rule is one the repository keeps (docs/contributing.md): ``ruff check`` and
 ``ruff format --check`` clean; every public function documents each of its arguments
 in a numpydoc ``Parameters`` section (the check python-control runs on its own API);
-no import cycle between the package's modules; no module over 800 lines; no function
+no import cycle between the package's modules, and imports only from a module's own floor
+or below (the floors of docs/contributing.md); no module over 800 lines; no function
 over 80 lines unless its docstring says why (a line starting ``Why long:``); no
 ``isinstance`` on the control-element classes outside ``workbench/actuators/``; no
 ``argparse`` outside ``workbench/cli/``; and no name taken from another package's
@@ -212,6 +213,51 @@ def test_no_import_cycle():
     for module in list(graph):
         graph[module] = {t for t in graph[module] if not module.startswith(t + ".")}
     assert _cycles(graph) == []
+
+
+#: The floors of docs/contributing.md ("Module layout"): a module imports from its own
+#: floor or below.
+FLOORS = {
+    1: {"errors", "outputs", "jsonsafe", "tomlfile", "defaults", "limits", "ks", "provenance"},
+    2: {"weighting", "excitation", "events", "metrics", "shaping"},
+    3: {"body", "plant", "actuators", "identify", "record_input"},
+    4: {"controller", "sensors", "timing", "callbacks", "closed_loop", "stability", "evaluation"},
+    5: {"design_space", "pareto", "verify", "constant_input", "stationary", "lq", "lq_sampled"},
+    6: {
+        "studies",
+        "robust",
+        "robust_front",
+        "robust_report",
+        "idealisations",
+        "sweep",
+        "compare",
+        "pipeline",
+        "report",
+        "plots",
+        "export",
+    },
+    7: {"cli", "__main__"},
+}
+
+
+def _floor(module: str) -> int | None:
+    parts = module.split(".")
+    if len(parts) == 1:
+        return 8  # the package's own __init__ re-exports the API
+    return next((f for f, names in FLOORS.items() if parts[1] in names), None)
+
+
+def test_imports_flow_one_way_by_floor():
+    graph = _import_graph()
+    unplaced = sorted(m for m in graph if _floor(m) is None)
+    assert not unplaced, f"modules with no floor in FLOORS: {unplaced}"
+    upward = [
+        f"{m} (floor {_floor(m)}) imports {t} (floor {_floor(t)})"
+        for m, targets in sorted(graph.items())
+        for t in sorted(targets)
+        if _floor(t) > _floor(m)
+    ]
+    assert not upward, "\n".join(upward)
 
 
 def test_no_module_over_800_lines():

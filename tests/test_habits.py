@@ -14,6 +14,7 @@ private (``_``) namespace.
 from __future__ import annotations
 
 import ast
+import importlib
 import re
 import subprocess
 import sys
@@ -343,3 +344,38 @@ def test_no_private_name_taken_from_another_package():
 def test_ruff_is_pinned_in_the_test_extra():
     text = (REPO / "pyproject.toml").read_text()
     assert re.search(r'"ruff==\d+\.\d+\.\d+"', text), "pin ruff in the [test] extra"
+
+
+def _documents() -> list[Path]:
+    return sorted(
+        [REPO / "README.md", *(REPO / "docs").glob("*.md"), *(REPO / "data").glob("*/README.md")]
+    )
+
+
+def _resolves(dotted: str) -> bool:
+    """Whether ``workbench.a.b.C.d`` names a module or an attribute of one."""
+    parts = dotted.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for name in parts[i:]:
+            if not hasattr(obj, name):
+                return False
+            obj = getattr(obj, name)
+        return True
+    return False
+
+
+def test_the_documents_name_files_and_names_that_exist():
+    stale = []
+    for doc in _documents():
+        text = doc.read_text()
+        for path in set(re.findall(r"`((?:workbench|tests|benchmarks)/[\w/]+\.py)`", text)):
+            if not (REPO / path).is_file():
+                stale.append(f"{doc.relative_to(REPO)}: {path}")
+        for name in set(re.findall(r"`(workbench(?:\.\w+)+)", text)):
+            if not _resolves(name):
+                stale.append(f"{doc.relative_to(REPO)}: {name}")
+    assert not stale, "\n".join(sorted(stale))

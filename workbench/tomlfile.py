@@ -3,12 +3,13 @@ sections with typed getters that refuse what they do not know, and writing resol
 documents back as TOML that :mod:`tomllib` reads to the same dict.
 
 :class:`Section` is the one section reader of the workbench's file kinds (design files,
-studies, ``[signals]`` tables, body files read by :func:`read_json`): one table of a file,
-read key by key (:meth:`Section.get`, :meth:`Section.number` with its unit and lower
-bound, :meth:`Section.positive`, :meth:`Section.pair`, :meth:`Section.numbers`), then
-:meth:`Section.finish` refuses every key that was not read (or :meth:`Section.expect`
-every key not among those given), naming the file, the table and the keys it knows. Each
-file kind names its keys in its own style (``[excitation] rms``, ``key 'signals.x'``).
+studies, sweep files, ``[signals]`` tables, body files read by :func:`read_json`): one
+table of a file, read key by key (:meth:`Section.get`, :meth:`Section.number` with its
+unit and lower bound, :meth:`Section.positive`, :meth:`Section.pair`,
+:meth:`Section.interval`, :meth:`Section.numbers`), then :meth:`Section.finish` refuses
+every key that was not read (or :meth:`Section.expect` every key not among those given),
+naming the file, the table and the keys it knows. Each file kind names its keys in its
+own style (``[excitation] rms``, ``key 'signals.x'``, ``vary.body.occupant_mass``).
 """
 
 from __future__ import annotations
@@ -113,8 +114,9 @@ class Section:
     ``key``   ``key '<where>.<key>'``        force-map studies, ``[signals]``, body
               (``key '<key>'`` at the top)   files (JSON)
     ``path``  ``<where>.<key>``              a table inside a table of the ``table``
-                                             style: ``where`` is that table's label,
-                                             e.g. ``[excitation] events[0]``
+              (``<key>`` at the top)         style: ``where`` is that table's label,
+                                             e.g. ``[excitation] events[0]``; sweep
+                                             files (``where = ""``)
     ========= ============================== =======================================
 
     and the refusal reads ``<label>: <message>``, or ``<label> = <value>; <message>``
@@ -252,8 +254,9 @@ class Section:
         unit: str = "",
         minimum: float | None = None,
         exclusive: bool = False,
-    ) -> float:
-        """A finite number in ``unit``, at least (or above) ``minimum``.
+        integer: bool = False,
+    ) -> float | int:
+        """A finite number in ``unit``, at least (or above) ``minimum`` (or a whole number).
 
         Parameters
         ----------
@@ -268,22 +271,30 @@ class Section:
             The lower bound, in ``unit``, or ``None``.
         exclusive : bool
             Whether the bound itself is refused (``> minimum`` rather than ``>=``).
+        integer : bool
+            Whether a whole number is expected (``4`` or ``4.0``; returned as ``int``).
 
         Returns
         -------
-        float
+        float or int
             The value, in ``unit``, or ``default``.
 
         Raises
         ------
         InputError
-            Not a number, not finite, or below the bound.
+            Not a number, not finite, below the bound, or (``integer``) ``<label> =
+            <value>; expected an integer``.
         """
-        value = self.get(key, NUMBER, default, what=f"a number{_in(unit)}")
+        what = f"an integer{_in(unit)}" if integer else f"a number{_in(unit)}"
+        value = self.get(key, NUMBER, default, what=what)
         if value is None:
             return value
         if not math.isfinite(value):
             raise self.error(key, f"{value} is not finite")
+        if integer and key in self.data:
+            if not value.is_integer():
+                raise self.error(key, "expected an integer", value=repr(self.data[key]))
+            value = int(value)
         if minimum is not None and (value <= minimum if exclusive else value < minimum):
             rel = ">" if exclusive else ">="
             raise self.error(key, f"{value} {unit} is impossible; expected {rel} {minimum} {unit}")
@@ -361,6 +372,49 @@ class Section:
         lo, hi = float(value[0]), float(value[1])
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
             raise self.error(key, "expected 0 < lower < upper", value=f"[{lo:g}, {hi:g}] {unit}")
+        return lo, hi
+
+    def interval(self, key: str, unit: str = "", default: Any = ...) -> tuple[float, float] | Any:
+        """A pair ``[lower, upper]`` of finite numbers of any sign in ``unit``, lower ≤ upper.
+
+        Unlike :meth:`pair` (a positive range), the bounds may be zero or negative, and
+        equal (a range of one value).
+
+        Parameters
+        ----------
+        key : str
+            The key (marked as read).
+        unit : str
+            The unit, for the messages (``""`` for a pure number).
+        default : Any
+            The value when the key is absent (returned as is, e.g. ``None``); ``...``:
+            required.
+
+        Returns
+        -------
+        tuple of float
+            (lower, upper), in ``unit``, or ``default``.
+
+        Raises
+        ------
+        InputError
+            ``<label> = <value>; expected [lower, upper] in <unit>`` (not two numbers),
+            ``<label>: <value> is not finite`` or ``<label>: lower bound <lo> > upper
+            bound <hi>``.
+        """
+        expected = f"[lower, upper]{_in(unit)}"
+        value = self.get(key, (list, tuple), default, what=expected)
+        if key not in self.data:
+            return value
+        if len(value) != 2 or not all(_is_number(v) for v in value):
+            raise self.error(key, f"expected {expected}", value=repr(value))
+        lo, hi = float(value[0]), float(value[1])
+        for v in (lo, hi):
+            if not math.isfinite(v):
+                raise self.error(key, f"{v} is not finite")
+        if lo > hi:
+            u = f" {unit}" if unit else ""
+            raise self.error(key, f"lower bound {lo}{u} > upper bound {hi}{u}")
         return lo, hi
 
     def numbers(self, key: str, unit: str, default: Any = ...) -> tuple[float, ...] | Any:

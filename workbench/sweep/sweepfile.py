@@ -16,7 +16,7 @@ from typing import Any
 
 from workbench.errors import InputError
 from workbench.outputs import plain_name, safe_stem
-from workbench.tomlfile import read_toml
+from workbench.tomlfile import Section, read_toml
 
 EXECUTORS = ("local", "dask", "serial")
 JOB_KINDS = ("evaluate", "pareto")
@@ -360,35 +360,25 @@ def load_sweep(path: str | Path) -> Sweep:
         Naming the file, the key and what was expected, for anything wrong.
     """
     path = Path(path)
-    raw = read_toml(path, "sweep")
-
-    def err(key: str, message: str) -> InputError:
-        return InputError(f"{key}: {message}", str(path))
-
-    unknown = sorted(set(raw) - set(_TOP_KEYS))
-    if unknown:
-        raise err(unknown[0], f"unknown key; expected one of {list(_TOP_KEYS)}")
-    name = plain_name(raw["name"], "name", str(path)) if "name" in raw else safe_stem(path.stem)
-    description = raw.get("description", "")
-    if not isinstance(description, str):
-        raise err("description", "expected a string")
-    rel = raw.get("design")
-    if not isinstance(rel, str):
-        raise err("design", "missing; expected the base design file (relative to this file)")
+    top = Section(read_toml(path, "sweep"), "", path, style="path")
+    top.expect(_TOP_KEYS)
+    name = safe_stem(path.stem)
+    if top.has("name"):  # plain_name refuses a name not fit for a folder, naming the key
+        name = plain_name(top.data["name"], "name", str(path))
+    description = top.get("description", str, "")
+    rel = top.get("design", str, what="the base design file (relative to this file)")
     design = path.parent / rel
     if not design.is_file():
-        raise err("design", f"file {design} does not exist")
+        raise top.error("design", f"file {design} does not exist")
     base = read_toml(design, "base design")
-    kind = raw.get("job", "pareto")
+    kind = top.get("job", str, "pareto", what=f"one of {list(JOB_KINDS)}")
     if kind not in JOB_KINDS:
-        raise err("job", f"{kind!r}; expected one of {list(JOB_KINDS)}")
-    systems = _systems(raw, kind, err)
-    gains = _gains(raw, kind, systems, err)
-    set_raw = raw.get("set", {})
-    if not isinstance(set_raw, dict):
-        raise err("set", "expected a table of design keys and values")
+        raise top.error("job", f"{kind!r}; expected one of {list(JOB_KINDS)}")
+    systems = _systems(top, kind)
+    gains = _gains(top, kind, systems)
+    set_raw = top.get("set", dict, {}, what="a table of design keys and values")
     settings = _flatten(set_raw, "", lambda v: False)
-    axes = _axes(raw, settings, path, err)
+    axes = _axes(top, settings, path)
     sweep = Sweep(
         path=path,
         name=name,
@@ -405,27 +395,57 @@ def load_sweep(path: str | Path) -> Sweep:
     return sweep
 
 
-def _systems(raw: dict[str, Any], kind: str, err: Callable[[str, str], InputError]) -> list[str]:
-    """The sweep file's ``systems``, validated for a sweep of ``kind``."""
-    systems = raw.get("systems")
-    if not isinstance(systems, list) or not systems:
-        raise err("systems", f"expected a non-empty list of {list(_SYSTEMS)}")
+def _systems(top: Section, kind: str) -> list[str]:
+    """The sweep file's ``systems``, validated for a sweep of ``kind``.
+
+    Parameters
+    ----------
+    top : Section
+        The sweep file's top level.
+    kind : str
+        The sweep's job, ``"evaluate"`` or ``"pareto"``.
+
+    Returns
+    -------
+    list of str
+        The systems, in file order.
+    """
+    expected = f"a non-empty list of {list(_SYSTEMS)}"
+    systems = top.get("systems", list, what=expected)
+    if not systems:
+        raise top.error("systems", f"expected {expected}, got []")
     for s in systems:
         if s not in _SYSTEMS:
-            raise err("systems", f"{s!r}; expected one of {list(_SYSTEMS)}")
+            raise top.error("systems", f"{s!r}; expected one of {list(_SYSTEMS)}")
     if len(set(systems)) != len(systems):
-        raise err("systems", "a system appears twice")
+        raise top.error("systems", "a system appears twice")
     if kind == "pareto" and "passive" in systems:
-        raise err("systems", "the passive seat has no gains: a pareto sweep needs controlled ones")
+        raise top.error(
+            "systems", "the passive seat has no gains: a pareto sweep needs controlled ones"
+        )
     return systems
 
 
-def _gains(
-    raw: dict[str, Any], kind: str, systems: list[str], err: Callable[[str, str], InputError]
-) -> tuple[tuple[float, float], ...]:
-    """The sweep file's ``gains`` (k1 N/m, k2 N s/m), validated for ``kind`` and ``systems``."""
-    gains_raw = raw.get("gains", [])
-    ok = isinstance(gains_raw, list) and all(
+def _gains(top: Section, kind: str, systems: list[str]) -> tuple[tuple[float, float], ...]:
+    """The sweep file's ``gains`` (k1 N/m, k2 N s/m), validated for ``kind`` and ``systems``.
+
+    Parameters
+    ----------
+    top : Section
+        The sweep file's top level.
+    kind : str
+        The sweep's job, ``"evaluate"`` or ``"pareto"``.
+    systems : list of str
+        The sweep's systems.
+
+    Returns
+    -------
+    tuple of (float, float)
+        The gain pairs (k1 N/m, k2 N s/m; either may be negative), in file order.
+    """
+    expected = "a list of pairs [k1, k2] of finite numbers (N/m, N s/m)"
+    gains_raw = top.get("gains", list, [], what=expected)
+    ok = all(
         isinstance(g, list)
         and len(g) == 2
         and all(isinstance(v, int | float) and not isinstance(v, bool) for v in g)
@@ -433,40 +453,51 @@ def _gains(
         for g in gains_raw
     )
     if not ok:
-        raise err("gains", "expected a list of pairs [k1, k2] of finite numbers (N/m, N s/m)")
+        raise top.error("gains", f"expected {expected}")
     gains = tuple((float(a), float(b)) for a, b in gains_raw)
     controlled = [s for s in systems if s != "passive"]
     if kind == "evaluate" and controlled and not gains:
-        raise err("gains", f"missing; the evaluate sweep of {controlled} needs gain pairs")
+        raise top.error("gains", f"missing; the evaluate sweep of {controlled} needs gain pairs")
     if kind == "pareto" and gains:
-        raise err("gains", "a pareto sweep finds the gains; give gains only with job = 'evaluate'")
+        raise top.error(
+            "gains", "a pareto sweep finds the gains; give gains only with job = 'evaluate'"
+        )
     if len(set(gains)) != len(gains):
-        raise err("gains", "a gain pair appears twice")
+        raise top.error("gains", "a gain pair appears twice")
     return gains
 
 
-def _axes(
-    raw: dict[str, Any],
-    settings: dict[str, Any],
-    path: Path,
-    err: Callable[[str, str], InputError],
-) -> list[Axis]:
-    """The sweep file's ``[vary]`` axes, in file order."""
-    vary_raw = raw.get("vary", {})
-    if not isinstance(vary_raw, dict):
-        raise err("vary", "expected a table of design keys and lists of values")
+def _axes(top: Section, settings: dict[str, Any], path: Path) -> list[Axis]:
+    """The sweep file's ``[vary]`` axes, in file order.
+
+    Parameters
+    ----------
+    top : Section
+        The sweep file's top level.
+    settings : dict
+        The sweep's ``[set]`` changes, by dotted design key (a key is set or varied).
+    path : pathlib.Path
+        The sweep file, for the messages.
+
+    Returns
+    -------
+    list of Axis
+    """
+    what = "a table of design keys and lists of values"
+    vary_raw = top.get("vary", dict, {}, what=what)
     axes = []
     for key, values in _flatten(vary_raw, "", lambda v: False).items():
+        where = f"vary.{key}"
         if key in _RESERVED or key in EVALUATE_COLUMNS or key in PARETO_COLUMNS:
-            raise err(f"vary.{key}", f"{key!r} is a column of the results; vary a design key")
+            raise top.error(where, f"{key!r} is a column of the results; vary a design key")
         if not isinstance(values, list) or not values:
-            raise err(f"vary.{key}", f"expected a non-empty list of values, got {values!r}")
+            raise top.error(where, f"expected a non-empty list of values, got {values!r}")
         if key in settings:
-            raise err(f"vary.{key}", "is also in [set]; a key is either set or varied")
+            raise top.error(where, "is also in [set]; a key is either set or varied")
         plain, labels = _labels(key, values, str(path))
         axes.append(Axis(key, plain, labels))
     for axis in axes:  # a varied key and a varied key inside it would fight
         for other in axes:
             if other is not axis and other.key.startswith(axis.key + "."):
-                raise err(f"vary.{other.key}", f"lies inside the varied {axis.key!r}")
+                raise top.error(f"vary.{other.key}", f"lies inside the varied {axis.key!r}")
     return axes

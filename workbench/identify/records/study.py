@@ -3,7 +3,6 @@ the element a study names (docs/science.md §5)."""
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +19,7 @@ from workbench.identify.signals import (
     SignalSpec,
     parse_signal_spec,
 )
-from workbench.tomlfile import read_toml
+from workbench.tomlfile import Section, read_toml
 
 #: Model names of study files → element classes.
 MODELS: dict[str, type[ControlElement]] = {
@@ -267,28 +266,6 @@ class RecordStudy:
         }
 
 
-def _number(
-    value: Any,
-    where: str,
-    *,
-    positive: bool = False,
-    integer: bool = False,
-    source: str | None = None,
-) -> Any:
-    ok = isinstance(value, int | float) and not isinstance(value, bool)
-    if ok and integer and not float(value).is_integer():
-        ok = False
-    if ok and not math.isfinite(float(value)):
-        ok = False
-    if ok and positive and not value > 0:
-        ok = False
-    if not ok:
-        kind = "a positive " if positive else "a "
-        kind += "integer" if integer else "number"
-        raise InputError(f"{where} must be {kind}, got {value!r}", source)
-    return int(value) if integer else float(value)
-
-
 def make_element(
     model: str, model_options: dict[str, Any] | None = None, source: str | None = None
 ) -> ControlElement:
@@ -393,26 +370,23 @@ def study_from_table(
     """
     path = Path(path)
     src = str(path) if source is None else source
-    unknown = set(raw) - set(_TOP_KEYS)
-    if unknown:
-        raise InputError(
-            f"unknown key(s) {sorted(unknown)}; expected some of {sorted(_TOP_KEYS)}", src
-        )
-    raw_signals = raw.get("signals")
-    if raw_signals is not None and not isinstance(raw_signals, dict):
-        raise InputError(f"key 'signals' must be a table, got {raw_signals!r}", src)
-    for key in ("model", "records") + (("columns",) if raw_signals is None else ()):
-        if key not in raw:
-            raise InputError(f"missing key {key!r} ({_TOP_KEYS[key]})", src)
-    model = raw["model"]
-    if not isinstance(model, str) or model not in MODELS:
+    top = Section(raw, "", src, style="key")
+    top.expect(_TOP_KEYS)
+    raw_signals = top.table("signals").data if top.has("signals") else None
+    model = top.get("model", str, what=f"a {_TOP_KEYS['model']}, one of {sorted(MODELS)}")
+    recs_raw = top.get(
+        "records", list, what=f"a non-empty array of tables ({_TOP_KEYS['records']})"
+    )
+    if raw_signals is None:
+        top.get("columns", list, what=f"a list of names ({_TOP_KEYS['columns']})")
+    if model not in MODELS:
         raise InputError(
             f"key 'model': unknown model {model!r}; expected one of {sorted(MODELS)}", src
         )
-    columns, units, named = _columns_and_units(raw, raw_signals, src)
-    root = _data_root(raw, path, data_root, src)
+    columns, units, named = _columns_and_units(top, raw_signals, src)
+    root = _data_root(top, path, data_root)
     velocity = _velocity(raw, raw_signals, named, src)
-    opts = _load_options(raw, src)
+    opts = _load_options(top, src)
     element = make_element(model, opts.model_options, src)
     _check_parameter_keys(opts, element, model, src)
     study_signals = None
@@ -423,7 +397,7 @@ def study_from_table(
         units = {
             q: study_signals.units.get(q, input_unit if q == "u" else _SI_UNITS[q]) for q in columns
         }
-    records = _record_specs(raw, raw_signals, study_signals, element, model, velocity, src)
+    records = _record_specs(recs_raw, raw_signals, study_signals, element, model, velocity, src)
     if not any(r.role == "fit" for r in records):
         raise InputError("no record has role 'fit'; at least one is needed", src)
     return RecordStudy(
@@ -441,9 +415,25 @@ def study_from_table(
 
 
 def _columns_and_units(
-    raw: dict[str, Any], raw_signals: dict[str, Any] | None, src: str
+    top: Section, raw_signals: dict[str, Any] | None, src: str
 ) -> tuple[list[str], dict[str, str], list[str]]:
-    """Columns, their units and the named columns (plain path; empty with [signals])."""
+    """Columns, their units and the named columns (plain path; empty with [signals]).
+
+    Parameters
+    ----------
+    top : Section
+        The study's top level.
+    raw_signals : dict or None
+        The study's ``[signals]`` table, or ``None`` (the plain path).
+    src : str
+        The study file, for the messages.
+
+    Returns
+    -------
+    tuple
+        The columns in file order, column → unit name, the named columns.
+    """
+    raw = top.data
     if raw_signals is not None:
         for key in ("columns", "units"):
             if key in raw:
@@ -459,55 +449,54 @@ def _columns_and_units(
             if isinstance(raw_signals.get("columns"), dict)
             else []
         )
-    else:
-        # columns and units (plain path)
-        columns = raw["columns"]
-        if not isinstance(columns, list) or not all(isinstance(c, str) for c in columns):
-            raise InputError(f"key 'columns' must be a list of names, got {columns!r}", src)
-        for c in columns:
-            if c not in _UNITS and c not in _SKIP_COLUMNS:
-                raise InputError(
-                    f"key 'columns': unknown column {c!r}; expected t, x, v, F or '_' to skip",
-                    src,
-                )
-        named = [c for c in columns if c not in _SKIP_COLUMNS]
-        if len(set(named)) != len(named):
-            raise InputError(f"key 'columns': repeated column name in {columns!r}", src)
-        for c in ("t", "x", "F"):
-            if c not in named:
-                raise InputError(f"key 'columns': column {c!r} is required, got {columns!r}", src)
-        units_raw = raw.get("units", {})
-        if not isinstance(units_raw, dict):
-            raise InputError(f"key 'units' must be a table, got {units_raw!r}", src)
-        units = {c: _SI_UNITS[c] for c in named}
-        for c, u in units_raw.items():
-            if c not in named:
-                raise InputError(f"key 'units.{c}': no such column in {columns!r}", src)
-            if u not in _UNITS[c]:
-                raise InputError(
-                    f"key 'units.{c}': unknown unit {u!r}; expected one of {sorted(_UNITS[c])}",
-                    src,
-                )
-            units[c] = u
+        return columns, units, named
+    # columns and units (plain path)
+    columns = raw["columns"]
+    if not all(isinstance(c, str) for c in columns):
+        raise InputError(f"key 'columns' must be a list of names, got {columns!r}", src)
+    for c in columns:
+        if c not in _UNITS and c not in _SKIP_COLUMNS:
+            raise InputError(
+                f"key 'columns': unknown column {c!r}; expected t, x, v, F or '_' to skip",
+                src,
+            )
+    named = [c for c in columns if c not in _SKIP_COLUMNS]
+    if len(set(named)) != len(named):
+        raise InputError(f"key 'columns': repeated column name in {columns!r}", src)
+    for c in ("t", "x", "F"):
+        if c not in named:
+            raise InputError(f"key 'columns': column {c!r} is required, got {columns!r}", src)
+    given = top.table("units", {})
+    units = {c: _SI_UNITS[c] for c in named}
+    for c, u in given.data.items():
+        if c not in named:
+            raise given.error(c, f"no such column in {columns!r}")
+        if u not in _UNITS[c]:
+            raise given.error(c, f"unknown unit {u!r}; expected one of {sorted(_UNITS[c])}")
+        units[c] = u
     return columns, units, named
 
 
-def _data_root(
-    raw: dict[str, Any],
-    path: Path,
-    data_root: str | os.PathLike[str] | None,
-    src: str,
-) -> Path:
-    """The records' folder: the one given, else ``data_root`` relative to the study."""
+def _data_root(top: Section, path: Path, data_root: str | os.PathLike[str] | None) -> Path:
+    """The records' folder: the one given, else ``data_root`` relative to the study.
+
+    Parameters
+    ----------
+    top : Section
+        The study's top level.
+    path : pathlib.Path
+        The study file (its folder anchors a relative ``data_root``).
+    data_root : path-like or None
+        The folder given instead of the study's ``data_root``, or ``None``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     if data_root is not None:
-        root = Path(data_root)
-    else:
-        if "data_root" not in raw:
-            raise InputError("missing key 'data_root' (and no data root given)", src)
-        if not isinstance(raw["data_root"], str):
-            raise InputError(f"key 'data_root' must be a string, got {raw['data_root']!r}", src)
-        root = (path.parent / raw["data_root"]).resolve()
-    return root
+        return Path(data_root)
+    what = f"a string ({_TOP_KEYS['data_root']}; no data root was given)"
+    return (path.parent / top.get("data_root", str, what=what)).resolve()
 
 
 def _velocity(
@@ -582,7 +571,7 @@ def _signal_spec(
 
 
 def _record_specs(
-    raw: dict[str, Any],
+    recs_raw: list[Any],
     raw_signals: dict[str, Any] | None,
     study_signals: SignalSpec | None,
     element: ControlElement,
@@ -591,55 +580,82 @@ def _record_specs(
     src: str,
 ) -> list[RecordSpec]:
     """The ``records`` array: each record's file, current, role and signals (a split
-    record gives its fit and its validation part)."""
-    recs_raw = raw["records"]
-    if not isinstance(recs_raw, list) or not recs_raw:
-        raise InputError("key 'records' must be a non-empty array of tables", src)
+    record gives its fit and its validation part).
+
+    Parameters
+    ----------
+    recs_raw : list
+        The study's ``records``.
+    raw_signals : dict or None
+        The study's ``[signals]`` table, or ``None`` (the plain path).
+    study_signals : SignalSpec or None
+        The study's parsed ``[signals]``, or ``None``.
+    element : ControlElement
+        The study's element (its input range and unit).
+    model : str
+        The study's model name, for the messages.
+    velocity : str
+        The study's ``velocity``.
+    src : str
+        The study file, for the messages.
+
+    Returns
+    -------
+    list of RecordSpec
+    """
+    if not recs_raw:
+        raise InputError("key 'records': expected a non-empty array of tables, got []", src)
     records = []
     for k, rec in enumerate(recs_raw):
-        where = f"records[{k}]"
-        if not isinstance(rec, dict):
-            raise InputError(f"key '{where}' must be a table, got {rec!r}", src)
-        allowed = {"file", "current", "role"} | ({"signals"} if raw_signals is not None else set())
-        extra = set(rec) - allowed
-        if extra:
-            raise InputError(
-                f"key '{where}': unknown key(s) {sorted(extra)}; expected some of "
-                f"{sorted(allowed)}",
-                src,
-            )
-        if "file" not in rec or not isinstance(rec["file"], str):
-            raise InputError(f"key '{where}.file' missing or not a string", src)
+        sec = Section(rec, f"records[{k}]", src, style="key")
+        sec.expect(
+            {"file", "current", "role"} | ({"signals"} if raw_signals is not None else set())
+        )
+        sec.get("file", str)
         spec = study_signals
-        if "signals" in rec:
-            if not isinstance(rec["signals"], dict):
-                raise InputError(f"key '{where}.signals' must be a table", src)
+        if sec.has("signals"):
+            own = sec.table("signals")
             assert raw_signals is not None  # 'signals' is allowed only with [signals]
-            spec = _signal_spec(
-                {**raw_signals, **rec["signals"]}, f"{where}.signals", element, model, velocity, src
-            )
-        records += _record_entries(rec, where, spec, element, src)
+            table = {**raw_signals, **own.data}
+            spec = _signal_spec(table, own.where, element, model, velocity, src)
+        records += _record_entries(sec, spec, element, src)
     return records
 
 
 def _record_entries(
-    rec: dict[str, Any], where: str, spec: SignalSpec | None, element: ControlElement, src: str
+    sec: Section, spec: SignalSpec | None, element: ControlElement, src: str
 ) -> list[RecordSpec]:
-    """One record's current (checked against the input range) and role."""
+    """One record's current (checked against the input range) and role.
+
+    Parameters
+    ----------
+    sec : Section
+        The record (``records[i]``), its ``file`` checked.
+    spec : SignalSpec or None
+        How its file is read, or ``None`` (the plain path).
+    element : ControlElement
+        The study's element (its input range and unit).
+    src : str
+        The study file, for the messages.
+
+    Returns
+    -------
+    list of RecordSpec
+        The record, or its fit and its validation part when split.
+    """
+    rec, where = sec.data, sec.where
     lo_in, hi_in = element.input_bounds()
     input_unit = element.inputs[0].unit
     has_u = spec is not None and "u" in spec.quantities
     if "current" not in rec and not has_u:
         raise InputError(f"key '{where}.current' missing ({rec['file']})", src)
-    cur = None
-    if "current" in rec:
-        cur = _number(rec["current"], f"key '{where}.current' ({rec['file']})", source=src)
-        if not lo_in[0] <= cur <= hi_in[0]:
-            raise InputError(
-                f"key '{where}.current' ({rec['file']}): {cur} {input_unit} outside the "
-                f"input range [{lo_in[0]}, {hi_in[0]}] {input_unit}",
-                src,
-            )
+    cur = sec.number("current", None, input_unit)
+    if cur is not None and not lo_in[0] <= cur <= hi_in[0]:
+        raise InputError(
+            f"key '{where}.current' ({rec['file']}): {cur} {input_unit} outside the "
+            f"input range [{lo_in[0]}, {hi_in[0]}] {input_unit}",
+            src,
+        )
     if spec is not None and spec.split:
         if "role" in rec:
             raise InputError(
@@ -660,75 +676,91 @@ def _record_entries(
     return [RecordSpec(rec["file"], cur, role, spec)]
 
 
-def _load_options(raw: dict[str, Any], src: str) -> FitOptions:
+#: The number keys of a study: key → (unit, whole number, above zero); a key not above
+#: zero must not be negative.
+_NUMBER_KEYS: dict[str, tuple[str, bool, bool]] = {
+    "starts": ("", True, True),
+    "seed": ("", True, False),
+    "max_iter": ("", True, True),
+    "screen_iter": ("", True, False),
+    "threads": ("", True, False),
+    "tol": ("", False, True),
+    "start_spread": ("", False, False),
+    "kappa_margin": ("", False, True),
+    "stability_factor": ("", False, True),
+    "max_substep": ("s", False, True),
+    "warmup": ("s", False, False),
+}
+
+
+def _load_options(top: Section, src: str) -> FitOptions:
+    """The optional keys of a study (:class:`FitOptions`).
+
+    Parameters
+    ----------
+    top : Section
+        The study's top level.
+    src : str
+        The study file, for the messages.
+
+    Returns
+    -------
+    FitOptions
+    """
     kw: dict[str, Any] = {}
-    ints = {"starts": True, "seed": False, "max_iter": True, "screen_iter": False, "threads": False}
-    for key, positive in ints.items():
-        if key in raw:
-            kw[key] = _number(raw[key], f"key {key!r}", positive=positive, integer=True, source=src)
+    for key, (unit, integer, positive) in _NUMBER_KEYS.items():
+        if not top.has(key):
+            continue
+        if positive:
+            kw[key] = top.positive(key, unit=unit, integer=integer)
+        else:
+            kw[key] = top.number(key, unit=unit, integer=integer)
             if kw[key] < 0:
-                raise InputError(f"key {key!r} must not be negative, got {raw[key]!r}", src)
-    floats = {
-        "tol": True,
-        "start_spread": False,
-        "kappa_margin": True,
-        "stability_factor": True,
-        "max_substep": True,
-        "warmup": False,
-    }
-    for key, positive in floats.items():
-        if key in raw:
-            kw[key] = _number(raw[key], f"key {key!r}", positive=positive, source=src)
-            if kw[key] < 0:
-                raise InputError(f"key {key!r} must not be negative, got {raw[key]!r}", src)
+                raise top.error(key, f"must not be negative, got {top.data[key]!r}")
     if "stability_factor" in kw and kw["stability_factor"] >= 2.785:
         raise InputError(
             f"key 'stability_factor' = {kw['stability_factor']}: RK4 is unstable beyond "
             "2.785; expected a smaller value",
             src,
         )
-    if "reference" in raw:
-        if not isinstance(raw["reference"], bool):
-            raise InputError(
-                f"key 'reference' must be true or false, got {raw['reference']!r}", src
-            )
-        kw["reference"] = raw["reference"]
-    if "bounds" in raw:
-        if not isinstance(raw["bounds"], dict):
-            raise InputError("key 'bounds' must be a table name = [lower, upper]", src)
-        bounds = {}
-        for name, pair in raw["bounds"].items():
-            where = f"key 'bounds.{name}'"
-            if not isinstance(pair, list) or len(pair) != 2:
-                raise InputError(f"{where} must be [lower, upper], got {pair!r}", src)
-            lo = _number(pair[0], where, source=src)
-            hi = _number(pair[1], where, source=src)
-            if lo > hi:
-                raise InputError(f"{where}: lower bound {lo} > upper bound {hi}", src)
-            bounds[name] = (lo, hi)
-        kw["bounds"] = bounds
-    if "fixed" in raw:
-        if not isinstance(raw["fixed"], dict):
-            raise InputError("key 'fixed' must be a table name = value", src)
-        kw["fixed"] = {
-            n: _number(v, f"key 'fixed.{n}'", source=src) for n, v in raw["fixed"].items()
-        }
-    if "start" in raw:
-        if not isinstance(raw["start"], dict):
-            raise InputError("key 'start' must be a table name = value", src)
-        kw["start"] = {
-            n: _number(v, f"key 'start.{n}'", source=src) for n, v in raw["start"].items()
-        }
-    if "free" in raw:
-        free = raw["free"]
-        if not isinstance(free, list) or not all(isinstance(n, str) for n in free):
+    if top.has("reference"):
+        kw["reference"] = top.get("reference", bool)
+    kw |= _parameter_tables(top, src)
+    if top.has("free"):
+        free = top.get("free", list, what="a list of names")
+        if not all(isinstance(n, str) for n in free):
             raise InputError(f"key 'free' must be a list of names, got {free!r}", src)
         kw["free"] = tuple(free)
-    if "model_options" in raw:
-        if not isinstance(raw["model_options"], dict):
-            raise InputError("key 'model_options' must be a table", src)
-        kw["model_options"] = dict(raw["model_options"])
+    if top.has("model_options"):
+        kw["model_options"] = dict(top.get("model_options", dict))
     try:
         return FitOptions(**kw)
-    except InputError as exc:  # pragma: no cover - _number raises with the key already
+    except InputError as exc:  # pragma: no cover - the getters raise with the key already
         raise InputError(str(exc), src) from exc
+
+
+def _parameter_tables(top: Section, src: str) -> dict[str, Any]:
+    """The study's ``bounds``, ``fixed`` and ``start`` tables, those it gives.
+
+    Parameters
+    ----------
+    top : Section
+        The study's top level.
+    src : str
+        The study file, for the messages.
+
+    Returns
+    -------
+    dict
+        ``bounds``: name → (lower, upper), ``fixed`` and ``start``: name → value (SI).
+    """
+    kw: dict[str, Any] = {}
+    if top.has("bounds"):
+        table = top.get("bounds", dict, what="a table name = [lower, upper]")
+        bounds = Section(table, "bounds", src, style="key")
+        kw["bounds"] = {name: bounds.interval(name) for name in bounds.data}
+    for key in ("fixed", "start"):
+        if top.has(key):
+            values = Section(top.get(key, dict, what="a table name = value"), key, src, "key")
+            kw[key] = {name: values.number(name) for name in values.data}
+    return kw

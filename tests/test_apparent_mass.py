@@ -332,7 +332,10 @@ def test_cli_exit_code_2_on_bad_input(tmp_path, capsys):
         (lambda d: d | {"axis": "z"}, r"key 'axis': the body is for axis 'z', expected 'x'"),
         (lambda d: d | {"colour": "red"}, r"key 'colour': unknown"),
         (lambda d: {k: v for k, v in d.items() if k != "masses"}, r"key 'masses': missing"),
-        (lambda d: d | {"links": [{"a": 1, "b": 2, "k": 1.0}]}, r"links\[0\]\.k': unknown key"),
+        (
+            lambda d: d | {"links": [{"a": 1, "b": 2, "k": 1.0}]},
+            r"links\[0\]': unknown key\(s\) \['links\[0\]\.k'\]",
+        ),
         (lambda d: d | {"masses": [30.0, "heavy", 15.0]}, r"masses\[1\]"),
         (lambda d: d | {"masses": [30.0, -40.0, 15.0]}, r"m2 = -40.0 kg"),
         (lambda d: d | {"occupant_mass": -3.0}, r"occupant_mass = -3.0 kg"),

@@ -501,8 +501,9 @@ class Section:
         ------
         InputError
             ``unknown key; expected one of [<the keys read>]`` for the first unknown key;
-            in the ``key`` style ``unknown key(s) ['<where>.<key>', …]; expected some of
-            ['<key>', …]`` naming every unknown key.
+            in the ``key`` style ``key '<where>': unknown key(s) ['<where>.<key>', …];
+            expected some of ['<key>', …]`` naming every unknown key (at the top level
+            headed by the first unknown key, ``key '<key>': ``).
         """
         unknown = sorted(set(self.data) - self.used)
         if not unknown:
@@ -511,6 +512,11 @@ class Section:
         if self.style == "key":
             paths = [f"{self.where}.{k}" if self.where else k for k in unknown]
             message = f"unknown key(s) {paths}{extra}; expected some of {sorted(self.used)}"
+            # in a sub-table the table is refused (its keys are named in full); at the top
+            # level the first unknown key
+            head = self.label() if self.where else self.label(unknown[0])
+            head += ": "
+            raise InputError(head + message, self._file())
         else:
             message = f"unknown key{extra}; expected one of {sorted(self.used)}".replace("'", "")
         raise self.error(unknown[0], message)

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from workbench import defaults as D
 from workbench import metrics, plots
 from workbench.constant_input import constant_input_line, constant_statistics
 from workbench.design_space import DESIGN_UNITS
@@ -349,7 +350,7 @@ def sampled_lq_baselines(
     timing = design.timing
     if force_limit is None:
         ideal = design.systems.get("ideal")
-        force_limit = float(getattr(ideal.element, "max_force", 2000.0)) if ideal else 2000.0
+        force_limit = float(ideal.element.max_force) if ideal else D.IDEAL_MAX_FORCE
     e = design.excitation
     length = duration or (design.measured_record().duration if e.record else e.duration)
     lp = design.loop

@@ -275,10 +275,14 @@ def demand_within_range(loop: ClosedLoop, sim: Simulation, tolerance: float = 1e
     Returns
     -------
     float
-        The fraction (–), or NaN for an element without ``force_range``.
+        The fraction (–), or NaN for an element without a force range
+        (:meth:`workbench.actuators.base.ControlElement.force_range` is None).
     """
     el = loop.element
-    if el is None or not hasattr(el, "force_range") or "force_desired_N" not in sim.extra:
+    if el is None or "force_desired_N" not in sim.extra:
+        return math.nan
+    p = np.asarray(loop.strategy.parameters, dtype=float)
+    if el.force_range(0.0, p) is None:
         return math.nan
     i0 = int(round(sim.transient * sim.fs))
     d = np.asarray(sim.deflection[i0:], dtype=float)
@@ -286,7 +290,6 @@ def demand_within_range(loop: ClosedLoop, sim: Simulation, tolerance: float = 1e
     if d.size == 0 or not (np.all(np.isfinite(d)) and np.all(np.isfinite(demand))):
         return math.nan
     xs = np.linspace(d.min(), d.max(), 101) if d.max() > d.min() else np.array([d[0]])
-    p = np.asarray(loop.strategy.parameters, dtype=float)
     ranges = np.array([el.force_range(float(x), p) for x in xs])
     if xs.size == 1:
         lo, hi = np.full(d.size, ranges[0, 0]), np.full(d.size, ranges[0, 1])

@@ -307,6 +307,77 @@ class ControlElement(ABC):
         """
         return None
 
+    # -- what only some elements have: each default says "none" --------------------------
+    def fastest_rate(self, p: Sym | np.ndarray) -> float | None:
+        """The fastest rate of the element's own dynamics (1/s), where the model states it.
+
+        The default states none: the loop and the export then probe the element
+        (:meth:`workbench.closed_loop.ClosedLoop.fastest_rate`).
+
+        Parameters
+        ----------
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        """
+        return None
+
+    def force_range(self, x: float, p: np.ndarray | None = None) -> tuple[float, float] | None:
+        """Least and greatest element force (N) reachable at stroke ``x`` (m), or None.
+
+        The default has no range (a damper's force depends on the velocity, not on a
+        reachable set at rest); the muscle pair gives one.
+
+        Parameters
+        ----------
+        x
+            Stroke (m).
+        p
+            Parameter vector; defaults to :meth:`parameter_vector`.
+        """
+        return None
+
+    def hysteresis_rate(self, p: Any, current: Any) -> Any:
+        """Stiffness of a saturated hysteresis per unit driving velocity κ (1/m), or None.
+
+        The default has no hysteresis; the Bouc–Wen damper gives its κ.
+
+        Parameters
+        ----------
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        current
+            Command input (e.g. coil current, A).
+        """
+        return None
+
+    def admissible(self, p: Any, current: Any) -> Any:
+        """Quantities of the model's laws that must not be negative at an input, or None.
+
+        The default has none; the MR dampers keep their current laws non-negative.
+
+        Parameters
+        ----------
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        current
+            Command input (e.g. coil current, A).
+        """
+        return None
+
+    def admissible_scale(self, p: Any, current: Any) -> Any:
+        """Typical magnitudes of :meth:`admissible` (same order), for scaling.
+
+        The default is :meth:`admissible` itself.
+
+        Parameters
+        ----------
+        p
+            Parameter vector (SI), in the order of :attr:`parameters`.
+        current
+            Command input (e.g. coil current, A).
+        """
+        return self.admissible(p, current)
+
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper input limits as vectors."""
         return (

@@ -292,8 +292,9 @@ class ClosedLoop:
         el = self.element
         if el is not None:
             rate = self._element_rate()
-            if hasattr(el, "fastest_rate"):
-                rate = max(rate, float(el.fastest_rate(self.strategy.parameters)))
+            stated = el.fastest_rate(self.strategy.parameters)
+            if stated is not None:
+                rate = max(rate, float(stated))
             out["element"] = rate
             out["sensor chain"] = self.sensors.fastest_rate()
         return out

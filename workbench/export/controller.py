@@ -94,8 +94,9 @@ def element_rate(
     duration
         Length of each probing slide, s.
     """
-    if hasattr(element, "fastest_rate"):
-        return float(element.fastest_rate(parameters))
+    stated = element.fastest_rate(parameters)
+    if stated is not None:
+        return float(stated)
     ns = len(element.states)
     if ns == 0:
         return 0.0

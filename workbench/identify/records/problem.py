@@ -336,10 +336,9 @@ def _constraints(
     grid = np.linspace(lo_in[0], hi_in[0], 11)
     p_nom = setup.fixed_values
     g, lbg, ubg = [], [], []
-    if hasattr(element, "admissible"):
+    if element.admissible(ca.DM(p_nom), grid[0]) is not None:
         for i in grid:
-            scale_fn = getattr(element, "admissible_scale", element.admissible)
-            ref = np.abs(np.array(ca.DM(scale_fn(ca.DM(p_nom), i))).ravel())
+            ref = np.abs(np.array(ca.DM(element.admissible_scale(ca.DM(p_nom), i))).ravel())
             ref = np.maximum(ref, 1e-6)
             val = element.admissible(p, i)
             g.append(val / ca.DM(ref))

@@ -34,9 +34,10 @@ def _kappa_bound(
 ) -> float | None:
     """Largest hysteresis stiffness κ (1/m) allowed at a current, or None without one:
     ``kappa_margin`` times κ of the start parameters ``p_ref``."""
-    if not hasattr(element, "hysteresis_rate"):
+    rate = element.hysteresis_rate(p_ref, current)
+    if rate is None:
         return None
-    return options.kappa_margin * float(ca.DM(element.hysteresis_rate(p_ref, current)))
+    return options.kappa_margin * float(ca.DM(rate))
 
 
 def record_substeps(

@@ -20,6 +20,7 @@ import math
 import casadi as ca
 import numpy as np
 
+from workbench import defaults as D
 from workbench.actuators.base import ControlElement, InputChannel, Parameter, Sym
 from workbench.errors import InputError
 
@@ -58,7 +59,7 @@ class IdealActuator(ControlElement):
     kind = "actuator"
 
     def __init__(
-        self, values: dict[str, float] | None = None, *, max_force: float = 2000.0
+        self, values: dict[str, float] | None = None, *, max_force: float = D.IDEAL_MAX_FORCE
     ) -> None:
         if not (math.isfinite(max_force) and max_force > 0):
             raise InputError(f"ideal_force: max_force {max_force} N must be positive")

@@ -7,7 +7,7 @@ no import cycle between the package's modules, and imports only from a module's 
 or below (the floors of docs/contributing.md); no module over 800 lines; no function
 over 80 lines unless its docstring says why (a line starting ``Why long:``); no
 ``isinstance`` on the control-element classes outside ``workbench/actuators/``; no
-``argparse`` outside ``workbench/cli/``; and no name taken from another package's
+``argparse`` and no ``print`` outside ``workbench/cli/``; and no name taken from another package's
 private (``_``) namespace.
 """
 
@@ -316,6 +316,20 @@ def test_no_argparse_outside_cli():
                 names = [node.module or ""]
             if "argparse" in names:
                 found.append(f"{path.relative_to(REPO)}:{node.lineno}")
+    assert not found, found
+
+
+def test_no_printing_outside_cli():
+    """Science modules report through return values, logging (stderr) and callbacks."""
+    found = [
+        f"{path.relative_to(REPO)}:{node.lineno}"
+        for path in _python_files("workbench")
+        if path.relative_to(PACKAGE).parts[0] != "cli"
+        for node in ast.walk(ast.parse(path.read_text()))
+        if isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
+        and node.func.id == "print"
+    ]
     assert not found, found
 
 

@@ -158,7 +158,7 @@ def record_spec(raw: dict[str, Any], source: str) -> SignalSpec:
 
 def _short_spec(src: RecordSource, fs: float) -> SignalSpec:
     """The short form as a signal spec: a CSV with a header, time column found by name."""
-    table = read_table(src.path, "auto", True, ".", 0)
+    table = read_table(src.path, "auto", True, ".", 0, columns=())  # the names only
     names = list(table.names or [])
     if src.time_column is not None and src.time_column not in names:
         raise InputError(

@@ -10,6 +10,8 @@ record of a study (fit and validation alike):
 1. **Read** (:func:`read_table` for CSV/TXT, :func:`read_mat` for MAT v4–v7.2) and map
    the file's columns or variables to the quantities ``t`` (time), ``x`` (stroke),
    ``v`` (stroke velocity), ``F`` (force) and ``u`` (the command input as it varies).
+   Only the mapped columns of a table are read as numbers; a MAT file's 2-D variable
+   gives a channel per column ``name[:, j]`` or row ``name[j, :]`` (:func:`mat_selection`).
 2. **Units** to SI by the tables in :data:`UNITS` (an unknown unit is refused).
 3. **Time**: the time column if it is uniform; rebuilt as ``t0 + k/sample_rate`` when
    there is no time column or its printed values repeat (printed too coarsely) or step
@@ -46,9 +48,11 @@ from workbench.identify.signals.spec import (
     INPUT_UNITS,
     QUANTITIES,
     UNITS,
+    MatSelection,
     SignalSpec,
     VelocityFilter,
     input_unit_factor,
+    mat_selection,
     parse_signal_spec,
     unit_factor,
 )
@@ -58,12 +62,14 @@ __all__ = [
     "INPUT_UNITS",
     "QUANTITIES",
     "UNITS",
+    "MatSelection",
     "RecordSignals",
     "SignalSpec",
     "Table",
     "VelocityFilter",
     "derive_velocity",
     "input_unit_factor",
+    "mat_selection",
     "parse_signal_spec",
     "read_mat",
     "read_signals",

@@ -179,7 +179,6 @@ def _uniform(t: np.ndarray) -> bool:
 
 def _raw_signals(path: Path, spec: SignalSpec) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Quantity → raw values (file units), and how they were read."""
-    src = str(path)
     fmt = spec.format
     if fmt == "auto":
         fmt = "mat" if path.suffix.lower() == ".mat" else "csv"
@@ -187,26 +186,11 @@ def _raw_signals(path: Path, spec: SignalSpec) -> tuple[dict[str, np.ndarray], d
         values = read_mat(path, list(spec.columns))
         raw = {qty: values[name] for name, qty in spec.columns.items()}
         return raw, {"format": "mat", "variables": dict(spec.columns)}
-    table = read_table(path, spec.delimiter, spec.header, spec.decimal, spec.skip_rows)
-    ncols = table.data.shape[1]
-    raw = {}
-    for name, qty in spec.columns.items():
-        if table.names is not None and name in table.names:
-            k = table.names.index(name)
-        elif name.isdigit() and 1 <= int(name) <= ncols:
-            k = int(name) - 1
-        else:
-            have = (
-                f"the header has {list(table.names)}"
-                if table.names is not None
-                else f"no header, {ncols} columns (name them by position 1..{ncols})"
-            )
-            raise InputError(
-                f"column {name!r} (key 'signals.columns', quantity {qty!r}) not in the file; "
-                f"{have}",
-                src,
-            )
-        raw[qty] = table.data[:, k]
+    # only the mapped columns are read as numbers: the others may hold anything
+    table = read_table(
+        path, spec.delimiter, spec.header, spec.decimal, spec.skip_rows, spec.columns
+    )
+    raw = {qty: table.data[:, k] for k, qty in enumerate(spec.columns.values())}
     info = {
         "format": "csv",
         "delimiter": table.delimiter,

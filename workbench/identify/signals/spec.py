@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,9 +20,11 @@ __all__ = [
     "INPUT_UNITS",
     "QUANTITIES",
     "UNITS",
+    "MatSelection",
     "SignalSpec",
     "VelocityFilter",
     "input_unit_factor",
+    "mat_selection",
     "parse_signal_spec",
     "unit_factor",
 ]
@@ -64,7 +67,10 @@ _SPEC_KEYS = {
     "decimal": "'.' or ','",
     "header": "true, false or 'auto'",
     "skip_rows": "lines to skip at the top of a CSV file",
-    "columns": "table name_in_file (header name, 1-based position or MAT variable) = quantity",
+    "columns": (
+        "table name_in_file (header name, 1-based position, MAT variable, or a MAT "
+        "matrix's column 'name[:, j]' / row 'name[j, :]', 0-based) = quantity"
+    ),
     "units": "table quantity = unit",
     "sample_rate": "sampling rate in Hz",
     "sample_rates": "table quantity = sampling rate in Hz",
@@ -74,6 +80,62 @@ _SPEC_KEYS = {
     "split": "fraction of the record to fit (0 < f < 1) or { time_s = ... }",
     "u_tolerance": "values of u this far (SI) outside the input range are clipped",
 }
+
+
+# a MAT matrix's column ``name[:, j]`` or row ``name[j, :]`` (0-based, numpy's spelling)
+_MAT_INDEX = re.compile(
+    r"^(?P<var>[A-Za-z]\w*)\s*\[\s*(?::\s*,\s*(?P<col>-?\d+)|(?P<row>-?\d+)\s*,\s*:)\s*\]$"
+)
+
+
+@dataclass(frozen=True)
+class MatSelection:
+    """What a mapped name takes from a MAT file: a whole vector, or one column or row of a
+    2-D variable (a matrix whose columns, or rows, are channels).
+
+    Parameters
+    ----------
+    variable
+        The MAT variable's name.
+    axis
+        ``None``: the variable is a vector, read whole; ``1``: ``index`` is a column
+        (``name[:, j]``); ``0``: ``index`` is a row (``name[j, :]``).
+    index
+        The 0-based column or row (``None`` for a whole vector).
+    """
+
+    variable: str
+    axis: int | None = None
+    index: int | None = None
+
+    def describe(self) -> str:
+        """The selection in words, e.g. ``"column 1 of 'data'"``."""
+        if self.axis is None:
+            return f"variable {self.variable!r}"
+        return f"{'column' if self.axis == 1 else 'row'} {self.index} of {self.variable!r}"
+
+
+def mat_selection(name: str) -> MatSelection:
+    """Read a mapped name as a MAT selection.
+
+    Parameters
+    ----------
+    name
+        A key of ``signals.columns``: ``"acc"`` (the vector ``acc``), ``"data[:, 1]"``
+        (column 1, 0-based, of the 2-D variable ``data``) or ``"data[2, :]"`` (its row 2).
+
+    Returns
+    -------
+    MatSelection
+        A whole variable when ``name`` is not of the indexed form (its range is checked
+        against the file by :func:`workbench.identify.signals.read_mat`).
+    """
+    match = _MAT_INDEX.match(name.strip())
+    if match is None:
+        return MatSelection(name)
+    if match["col"] is not None:
+        return MatSelection(match["var"], 1, int(match["col"]))
+    return MatSelection(match["var"], 0, int(match["row"]))
 
 
 # -- specification -------------------------------------------------------------------------
@@ -139,7 +201,9 @@ class SignalSpec:
     ----------
     columns
         Name in the file → quantity (``t``, ``x``, ``v``, ``F``, ``u``). The name is a
-        header name, a 1-based column position (CSV) or a MAT variable name.
+        header name, a 1-based column position (CSV), a MAT variable name, or a column
+        ``name[:, j]`` or row ``name[j, :]`` (0-based) of a MAT file's 2-D variable
+        (:func:`mat_selection`). Only these columns of a CSV file are read as numbers.
     units
         Quantity → unit as in the file (keys of :data:`UNITS`, :data:`INPUT_UNITS`);
         quantities not named are in SI already.

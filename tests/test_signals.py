@@ -17,10 +17,12 @@ from workbench.cli import main
 from workbench.errors import InputError
 from workbench.identify.records import fit_records, load_record, load_records, load_study
 from workbench.identify.signals import (
+    MatSelection,
     SignalSpec,
     VelocityFilter,
     derive_velocity,
     input_unit_factor,
+    mat_selection,
     parse_signal_spec,
     read_signals,
     read_table,
@@ -133,6 +135,138 @@ def test_csv_decimal_comma_and_skipped_rows(tmp_path):
     assert table.names == ("t", "x", "F")
     np.testing.assert_array_equal(table.data[:, 2], [10.0, 11.0, 12.5])
     np.testing.assert_array_equal(table.lines, [3, 4, 5])
+
+
+def _lab_csv(path: Path, d: dict, header: bool) -> list[str]:
+    """A lab logger's CSV: t, an unmapped column empty on all but every 7th line, x in mm,
+    F; every line ends in a comma (the header too). Returns the lines written."""
+    lines = ["t,temp_C,x_mm,F_N,"] if header else []
+    for k in range(d["t"].size):
+        temp = f"{20.0 + 0.01 * k:.4f}" if k % 7 == 0 else ""
+        t, x_mm, force = (float(v) for v in (d["t"][k], d["x"][k] * 1e3, d["F"][k]))
+        lines.append(f"{t!r},{temp},{x_mm!r},{force!r},")
+    path.write_text("\n".join(lines) + "\n")
+    return lines
+
+
+@pytest.mark.parametrize("header", [True, False])
+def test_unmapped_empty_cells_and_trailing_commas_are_accepted(tmp_path, header):
+    # issue 20: "…,2.2554,,7.5231,…" with a comma at every line's end was refused at line 3
+    d = _damper(80)
+    path = tmp_path / "lab.csv"
+    lines = _lab_csv(path, d, header)
+    assert lines[int(header) + 1].split(",")[1] == "" and lines[-1].endswith(",")
+    names = {"t": "t", "x_mm": "x", "F_N": "F"} if header else {"1": "t", "3": "x", "4": "F"}
+    sig = read_signals(path, parse_signal_spec({"columns": names, "units": {"x": "mm"}}))
+    assert sig.info["delimiter"] == "," and sig.info["header"] is header
+    np.testing.assert_array_equal(sig.t, d["t"])
+    np.testing.assert_allclose(sig.x, d["x"], rtol=1e-12)
+    np.testing.assert_array_equal(sig.force, d["F"])
+    # the table: four columns (the trailing comma is none), only those asked for read
+    table = read_table(path, columns=["4", "1"])
+    assert table.ncols == 4 and table.positions == (3, 0)
+    np.testing.assert_array_equal(table.data[:, 0], d["F"])
+    np.testing.assert_array_equal(table.data[:, 1], d["t"])
+    # asked for, the mostly empty column is refused at its first empty cell
+    first_empty = int(header) + 2  # 1-based line of the second data row
+    with pytest.raises(InputError, match=rf"lab.csv: line {first_empty}: empty cell in column"):
+        read_table(path, columns=["2"])
+
+
+def test_an_empty_cell_in_a_mapped_column_is_refused_naming_line_and_column(tmp_path, capsys):
+    data = tmp_path / "data"
+    data.mkdir()
+    d = _damper(60)
+    lines = ["time,stroke_mm,force_N,note,"]
+    for k in range(60):
+        force = "" if k == 9 else repr(float(d["F"][k]))  # data row 10: line 11 of the file
+        lines.append(f"{float(d['t'][k])!r},{float(d['x'][k]) * 1e3!r},{force},,")
+    (data / "gap.csv").write_text("\n".join(lines) + "\n")
+    signals = (
+        'columns = { time = "t", stroke_mm = "x", force_N = "F" }\nunits = { x = "mm" }\n'
+        'velocity_filter = { method = "central" }\n'
+    )
+    study = _study(tmp_path, signals, '[[records]]\nfile = "gap.csv"\ncurrent = 0.5\n')
+    message = r"gap.csv: line 11: empty cell in column 'force_N' \(3, quantity 'F'\)"
+    with pytest.raises(InputError, match=message):
+        load_records(load_study(study))
+    assert main(["-q", "identify", str(study), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "line 11: empty cell in column 'force_N'" in err and "Traceback" not in err
+    # a mapped column that is not a number is named the same way
+    (data / "gap.csv").write_text("\n".join(lines).replace(",,,", ",n/a,,", 1) + "\n")
+    with pytest.raises(InputError, match=r"line 11: not a number in column 'force_N'.*'n/a'"):
+        load_records(load_study(study))
+
+
+def test_a_mat_matrix_column_is_addressed_by_name_and_index(tmp_path):
+    d = _damper(120)
+    # a logger matrix: one channel per column, t | x (mm) | F; and the same as channel rows
+    logger = np.column_stack([d["t"], d["x"] * 1e3, d["F"]])
+    path = tmp_path / "logger.mat"
+    sio.savemat(path, {"logger": logger, "channels": logger.T, "x_col": d["x"][:, None]})
+    spec = parse_signal_spec(
+        {
+            "columns": {"logger[:, 0]": "t", "logger[:, 1]": "x", "logger[:, 2]": "F"},
+            "units": {"x": "mm"},
+        }
+    )
+    sig = read_signals(path, spec)
+    np.testing.assert_array_equal(sig.t, d["t"])
+    np.testing.assert_allclose(sig.x, d["x"], rtol=1e-15)
+    np.testing.assert_array_equal(sig.force, d["F"])
+    assert sig.info["variables"]["logger[:, 1]"] == "x"
+    # rows of the transposed matrix, and a column vector's only column, give the same
+    rows = parse_signal_spec(
+        {"columns": {"x_col[:, 0]": "x", "channels[2, :]": "F"}, "sample_rate": RATE}
+    )
+    by_rows = read_signals(path, rows)
+    np.testing.assert_array_equal(by_rows.x, d["x"])
+    np.testing.assert_array_equal(by_rows.force, d["F"])
+    assert mat_selection("logger[:, 1]") == MatSelection("logger", 1, 1)
+    assert mat_selection("F [kN]") == MatSelection("F [kN]")  # a CSV header name, whole
+
+
+@pytest.mark.parametrize(
+    ("columns", "message"),
+    [
+        (
+            {"logger[:, 3]": "x"},
+            r"column 3 of 'logger' is out of range: .*\(120, 3\), columns 0 to 2",
+        ),
+        ({"logger[120, :]": "x"}, r"row 120 of 'logger' is out of range: .*rows 0 to 119"),
+        ({"logger[:, -1]": "x"}, r"column -1 of 'logger' is out of range"),
+        ({"cube[:, 0]": "x"}, r"column 0 of 'cube': the variable has shape \(4, 30, 2\).*2-D"),
+        ({"row[:, 0]": "x"}, r"column 0 of 'row' holds 1 value.*read whole as 'row'"),
+        ({"logger": "x"}, r"'logger' has shape \(120, 3\).*'logger\[:, j\]'"),
+        ({"logger[1]": "x"}, r"variable 'logger\[1\]'.*not in the MAT file.*name\[:, j\]"),
+        ({"nolog[:, 1]": "x"}, r"variable 'nolog'.*it holds \['cube', 'logger', 'row'\]"),
+    ],
+)
+def test_a_mat_matrix_column_out_of_range_or_not_2d_is_refused(tmp_path, columns, message):
+    d = _damper(120)
+    path = tmp_path / "logger.mat"
+    sio.savemat(
+        path,
+        {
+            "logger": np.column_stack([d["t"], d["x"], d["F"]]),
+            "cube": np.zeros((4, 30, 2)),
+            "row": d["x"][None, :],
+        },
+    )
+    spec = parse_signal_spec({"columns": {**columns, "row": "F"}, "sample_rate": RATE})
+    with pytest.raises(InputError, match=message) as info:
+        read_signals(path, spec)
+    assert "logger.mat" in str(info.value)
+
+
+def test_the_matrix_form_in_a_csv_says_it_addresses_a_mat_file(tmp_path):
+    d = _damper(30)
+    path = tmp_path / "r.csv"
+    _csv(path, [("x", d["x"]), ("F", d["F"])], ",", True)
+    spec = parse_signal_spec({"columns": {"data[:, 0]": "x", "F": "F"}, "sample_rate": RATE})
+    with pytest.raises(InputError, match=r"'data\[:, 0\]'.*quantity 'x'.*MAT file's column 0"):
+        read_signals(path, spec)
 
 
 # -- velocity --------------------------------------------------------------------------------

@@ -267,6 +267,38 @@ class ControlElement(ABC):
         """
         return None
 
+    def default_fixed(self) -> dict[str, float | None]:
+        """Parameters the element itself holds fixed unless a study frees them, beside
+        its model's default fixed set (``workbench.identify.records.DEFAULT_FIXED``).
+
+        Values are SI; None means the nominal value. The default holds none; the
+        Bouc–Wen damper with a force offset holds ``x0`` (k1·x0 and the offset are one
+        constant force).
+
+        Returns
+        -------
+        dict
+            Parameter name → value (SI) or None.
+        """
+        return {}
+
+    def unidentifiable(self, free: set[str]) -> str | None:
+        """Why a fit cannot free these parameters together (a flat direction), or None.
+
+        The default accepts any set.
+
+        Parameters
+        ----------
+        free
+            Names of the parameters a fit would leave free.
+
+        Returns
+        -------
+        str or None
+            The reason, for an error message, or None when the set can be fitted.
+        """
+        return None
+
     def convex_start(
         self,
         p: np.ndarray,

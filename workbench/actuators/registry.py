@@ -111,8 +111,9 @@ def load_element(path: str | Path, options: dict[str, Any] | None = None) -> Con
 def _scales_force(model: str, name: str, forms: dict[str, str]) -> bool:
     """Whether parameter ``name`` carries force, so that scaling it scales the force.
 
-    Modified Bouc–Wen: α, c0, c1, k0 and k1 (ẏ is invariant when all of α, k0, c0, c1
-    scale together; F = c1 ẏ + k1 (x − x0) then scales); β, γ, A, n, x0 do not. Of a
+    Modified Bouc–Wen: α, c0, c1, k0, k1 and f_offset (ẏ is invariant when all of α, k0,
+    c0, c1 scale together; F = c1 ẏ + k1 (x − x0) + f_offset then scales); β, γ, A, n, x0
+    do not. Of a
     current law q0 exp(q1 i) (``forms``) only q0 scales: q1 is a rate in 1/A.
     Algebraic tanh law: every coefficient but β and δ, which shape the tanh. The coil
     lag ``tau_coil`` (s) never scales.
@@ -120,6 +121,8 @@ def _scales_force(model: str, name: str, forms: dict[str, str]) -> bool:
     if name == "tau_coil":
         return False
     if model == "bouc_wen_modified":
+        if name == "f_offset":  # the force offset (N) is a force
+            return True
         law, _, k = name.partition("_")
         if law not in ("alpha", "c0", "c1", "k0", "k1"):
             return False

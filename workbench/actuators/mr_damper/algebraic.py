@@ -38,6 +38,10 @@ class AlgebraicDamper(ControlElement):
         Upper current limit (A); the lower limit is 0 A.
     coil_lag
         Add the state ``i_eff`` (A) and the parameter ``tau_coil`` (s).
+    force_offset
+        Accepted for symmetry with :class:`BoucWenDamper` and changes nothing: ``f0`` is
+        this model's constant force offset (N), always in the law and free by default,
+        and the law has no ``x0`` to trade against it (``k x``, not ``k (x − x0)``).
 
     Notes
     -----
@@ -58,9 +62,15 @@ class AlgebraicDamper(ControlElement):
         *,
         current_max: float = 1.0,
         coil_lag: bool = False,
+        force_offset: bool = False,
     ) -> None:
         self.current_max = _check_current_max(current_max)
         self.coil_lag = bool(coil_lag)
+        if not isinstance(force_offset, bool):
+            raise InputError(
+                f"model_options.force_offset must be true or false, not {force_offset!r}"
+            )
+        self.force_offset = force_offset  # f0 is the offset either way
         self._parameters = self._build_parameters()
         self._index = {q.name: k for k, q in enumerate(self._parameters)}
         super().__init__(values)
@@ -106,8 +116,12 @@ class AlgebraicDamper(ControlElement):
         return self._parameters
 
     def options(self) -> dict[str, Any]:
-        """Constructor options (current_max, coil_lag) as plain data."""
-        return {"current_max": self.current_max, "coil_lag": self.coil_lag}
+        """Constructor options (current_max, coil_lag and, when given, force_offset) as
+        plain data."""
+        out: dict[str, Any] = {"current_max": self.current_max, "coil_lag": self.coil_lag}
+        if self.force_offset:  # only when on: results without it stay as they were
+            out["force_offset"] = True
+        return out
 
     def _p(self, p: Any, name: str) -> Any:
         return p[self._index[name]]

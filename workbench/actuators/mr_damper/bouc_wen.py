@@ -25,6 +25,14 @@ from workbench.actuators.mr_damper.laws import (
 from workbench.errors import InputError
 
 
+def _offset_parameter() -> Parameter:
+    # ±1 kN: the size of the UTFSM damper's forces; the shaking-table damper of issue 20
+    # carries about +100 N (accumulator preload or a load-cell offset)
+    return Parameter(
+        "f_offset", "N", -1e3, 1e3, 0.0, "constant force offset (preload, load-cell offset)"
+    )
+
+
 def _published_law_values(law: str) -> Callable[[np.ndarray], np.ndarray]:
     pub = published_utfsm_parameters()
     form = BoucWenDamper.DEFAULT_FORMS["beta" if law == "gamma" else law]
@@ -45,7 +53,8 @@ class BoucWenDamper(ControlElement):
 
     * ``ẏ = (α z + k0 (x − y) + c0 v)/(c0 + c1)``
     * ``ż = −γ |v − ẏ| z |z|^(n−1) − β (v − ẏ) |z|^n + A (v − ẏ)``
-    * ``F = c1 ẏ + k1 (x − x0)`` (element force, tension positive)
+    * ``F = c1 ẏ + k1 (x − x0)`` (element force, tension positive), with
+      ``force_offset`` ``F = c1 ẏ + k1 (x − x0) + f_offset``
 
     with α, β, γ, c0, c1 functions of the effective current (see :data:`CURRENT_LAWS`;
     defaults are the published fit's forms: α quadratic, β exponential, c0 and c1
@@ -69,12 +78,20 @@ class BoucWenDamper(ControlElement):
         (γ + β > 0) and unloading may be faster than loading.
     coil_lag
         Add the first-order coil lag state ``i_eff`` and the parameter ``tau_coil`` (s).
+    force_offset
+        Add a constant force ``f_offset`` (N, bounds ±1000 N, nominal 0) to the force
+        law only, not to the dynamics (an accumulator preload or a load-cell offset).
+        k1·x0 is a constant force too, so the two are one direction of the fit: with
+        the offset the element holds ``x0`` fixed at 0 (:meth:`default_fixed`) and
+        refuses a fit that frees both (:meth:`unidentifiable`). Default off: the model
+        is the published one.
 
     Notes
     -----
     Parameter names: ``k0``, ``k1`` (N/m), ``x0`` (m), ``A`` (-), ``n`` (-), then
     ``<law>_<k>`` for each law's coefficients (e.g. ``alpha_2`` in N/(m A²), ``beta_1``
-    in 1/A for the exponential rate), and ``tau_coil`` (s) with a coil lag.
+    in 1/A for the exponential rate), ``tau_coil`` (s) with a coil lag and ``f_offset``
+    (N, after ``x0``) with a force offset.
     A is not identifiable together with α, β and γ: z → λ z maps (A, α, β, γ) to
     (A/λ, α λ, β λⁿ⁻¹, γ λⁿ⁻¹) with the same force, so fits keep A fixed.
 
@@ -90,7 +107,8 @@ class BoucWenDamper(ControlElement):
     is differentiable (the converged Newton step carries the implicit-function
     derivative) and, unlike a ``ca.rootfinder``, can be evaluated inside SX functions.
     With a coil lag the inverse is the static one (i_eff = i): the lag acts in the
-    forward model.
+    forward model. The force offset is part of the force law, so the inverse subtracts
+    it.
     """
 
     name = "bouc_wen_modified"
@@ -110,10 +128,16 @@ class BoucWenDamper(ControlElement):
         forms: dict[str, str] | None = None,
         separate_gamma: bool = False,
         coil_lag: bool = False,
+        force_offset: bool = False,
     ) -> None:
         self.current_max = _check_current_max(current_max)
         self.separate_gamma = bool(separate_gamma)
         self.coil_lag = bool(coil_lag)
+        if not isinstance(force_offset, bool):
+            raise InputError(
+                f"model_options.force_offset must be true or false, not {force_offset!r}"
+            )
+        self.force_offset = force_offset
         chosen = dict(self.DEFAULT_FORMS)
         allowed = {"alpha", "beta", "gamma", "c0", "c1"}
         for key, form in (forms or {}).items():
@@ -152,6 +176,7 @@ class BoucWenDamper(ControlElement):
             Parameter("k0", "N/m", 0.0, 1e5, pub["k0"], "accumulator stiffness k0"),
             Parameter("k1", "N/m", 0.0, 1e5, pub["k1"], "stiffness k1 of the force offset"),
             Parameter("x0", "m", -0.05, 0.05, pub["x0"], "initial displacement of k1"),
+            *([_offset_parameter()] if self.force_offset else []),
             Parameter("A", "-", 1.0, 1e4, pub["A"], "Bouc-Wen linear gain A"),
             Parameter("n", "-", 1.0, 4.0, pub["n"], "Bouc-Wen exponent n"),
         ]
@@ -182,13 +207,44 @@ class BoucWenDamper(ControlElement):
         return self._parameters
 
     def options(self) -> dict[str, Any]:
-        """Constructor options (current_max, forms, separate_gamma, coil_lag) as plain data."""
-        return {
+        """Constructor options (current_max, forms, separate_gamma, coil_lag and, when on,
+        force_offset) as plain data."""
+        out: dict[str, Any] = {
             "current_max": self.current_max,
             "forms": {law: self.forms[law] for law in self.laws},
             "separate_gamma": self.separate_gamma,
             "coil_lag": self.coil_lag,
         }
+        if self.force_offset:  # only when on: results without it stay as they were
+            out["force_offset"] = True
+        return out
+
+    def default_fixed(self) -> dict[str, float | None]:
+        """``x0 = 0`` with a force offset (k1·x0 and ``f_offset`` are one constant force,
+        a flat direction of the fit), else none.
+
+        Returns
+        -------
+        dict
+            Parameter name → value (SI).
+        """
+        return {"x0": 0.0} if self.force_offset else {}
+
+    def unidentifiable(self, free: set[str]) -> str | None:
+        """Refuses ``x0`` and ``f_offset`` free together (see :meth:`default_fixed`).
+
+        Parameters
+        ----------
+        free
+            Names of the parameters a fit would leave free.
+        """
+        if {"x0", "f_offset"} <= free:
+            return (
+                "x0 and f_offset are both free: k1·x0 and the force offset are one constant "
+                "force, so the fit cannot tell them apart; fix one (x0 is fixed at 0 by "
+                "default with force_offset = true: do not free it, or fix f_offset)"
+            )
+        return None
 
     # -- laws ---------------------------------------------------------------------------
     def _p(self, p: Any, name: str) -> Any:
@@ -322,7 +378,8 @@ class BoucWenDamper(ControlElement):
         ``rho_dyn = (a, b, kappa0, beta[, gamma], A, n)`` with ``a = α/(c0+c1)`` (1/s),
         ``b = c0/(c0+c1)`` (-), ``kappa0 = k0/(c0+c1)`` (1/s), so that
         ``ẏ = a z + kappa0 (x − y) + b v``; ``rho_out = (c1, k1, x0)``; the feature is ẏ
-        and ``F = c1 ẏ + k1 (x − x0)``.
+        and ``F = c1 ẏ + k1 (x − x0)``; with a force offset ``rho_out`` ends in
+        ``f_offset`` (N), added to F.
 
         Parameters
         ----------
@@ -367,10 +424,17 @@ class BoucWenDamper(ControlElement):
             zd = bouc_wen_rate(s[-1], v - yd, big_a, beta, gamma, n)
             return zd if drop_y else ca.vertcat(yd, zd)
 
+        offset = self.force_offset
+
         def rho_out(p: Any, i: Any) -> Any:
-            return ca.vertcat(self.law("c1", p, i), self._p(p, "k1"), self._p(p, "x0"))
+            parts = [self.law("c1", p, i), self._p(p, "k1"), self._p(p, "x0")]
+            if offset:
+                parts.append(self._p(p, "f_offset"))
+            return ca.vertcat(*parts)
 
         def output(phi: Any, x: Any, v: Any, ro: Any) -> Any:
+            if offset:  # the offset enters the force only, not the dynamics
+                return ro[0] * phi + ro[1] * (x - ro[2]) + ro[3]
             return ro[0] * phi + ro[1] * (x - ro[2])
 
         def initial_state(x0: Any, v0: Any, rho: Any) -> Any:
@@ -382,7 +446,7 @@ class BoucWenDamper(ControlElement):
         return ConstantInputForm(
             states=("z",) if drop_y else ("y", "z"),
             dyn_names=dyn,
-            out_names=("c1", "k1", "x0"),
+            out_names=("c1", "k1", "x0") + (("f_offset",) if offset else ()),
             rho_dyn=rho_dyn,
             rho_out=rho_out,
             rates=rates,

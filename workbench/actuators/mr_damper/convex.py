@@ -217,7 +217,9 @@ def convex_start_bouc_wen(
     term is kept at p). P, Q map back to α, c0, c1 with the ratio c1/c0 of p, and each
     law's coefficients are fitted to the per-current values (log-linear for an
     exponential law; a law that would vanish at a record's current keeps p's
-    coefficients). β, A, n stay at p. Not exact, a start.
+    coefficients). β, A, n stay at p. Not exact, a start. With a force offset
+    (``element.force_offset``) the constant column carries ``f_offset − k1 x0`` (x0
+    fixed), one more linear unknown; a fixed offset is taken off the force first.
 
     Parameters
     ----------
@@ -244,14 +246,17 @@ def convex_start_bouc_wen(
     """
     ix = {n: k for k, n in enumerate(names)}
     law_names = {q: [n for n in names if n.startswith(f"{q}_")] for q in ("alpha", "c0", "c1")}
+    offset = element.force_offset and "f_offset" in free
     if not any(n in free for q in law_names.values() for n in q) and "k1" not in free:
-        return None
+        if not offset:
+            return None
     currents = sorted({r.current for r in records})
     nc = len(currents)
     a, b = _bouc_wen_design(element, p, free, records, masks, substeps, weights, ix, currents)
     keep = np.ones(2 * nc + 2, dtype=bool)
     if "k1" not in free:
-        keep[2 * nc :] = False
+        keep[2 * nc] = False
+        keep[2 * nc + 1] = offset  # the constant column: f_offset alone
     lower = np.concatenate([np.zeros(2 * nc), [lo[ix["k1"]], -np.inf]])[keep]
     upper = np.concatenate([np.full(2 * nc, np.inf), [hi[ix["k1"]], np.inf]])[keep]
     sol = bounded_lsq(a[:, keep], b, lower, upper)
@@ -260,6 +265,9 @@ def convex_start_bouc_wen(
     full = np.zeros(2 * nc + 2)
     full[keep] = sol
     out = p.copy()
+    if offset:  # constant = f_offset − k1 x0 with x0 fixed (k1 as fitted, or 0 if not free)
+        f_off = full[2 * nc + 1] + full[2 * nc] * p[ix["x0"]]
+        out[ix["f_offset"]] = float(np.clip(f_off, lo[ix["f_offset"]], hi[ix["f_offset"]]))
     if "k1" in free and full[2 * nc] > 0:
         out[ix["k1"]] = full[2 * nc]
         if "x0" in free:
@@ -280,7 +288,8 @@ def _bouc_wen_design(
     ix: dict[str, int],
     currents: list[float],
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The weighted least-squares rows in (P(i), Q(i) per current, k1, k1 x0)."""
+    """The weighted least-squares rows in (P(i), Q(i) per current, k1, k1 x0), the last
+    ``f_offset − k1 x0`` with a free force offset."""
     nc = len(currents)
     k1, x0 = p[ix["k1"]], p[ix["x0"]]
     rows, rhs = [], []
@@ -296,11 +305,15 @@ def _bouc_wen_design(
         cols[:, ju] = z
         cols[:, nc + ju] = v
         b = rec.force[mask] - kappa_term
+        if element.force_offset and "f_offset" not in free:
+            b = b - p[ix["f_offset"]]  # a fixed offset is known force
         if "k1" in free:
             cols[:, 2 * nc] = x
             cols[:, 2 * nc + 1] = 1.0
         else:
             b = b - k1 * (x - x0)
+            if element.force_offset and "f_offset" in free:
+                cols[:, 2 * nc + 1] = 1.0
         rows.append(w * cols)
         rhs.append(w * b)
     return np.vstack(rows), np.concatenate(rhs)

@@ -115,6 +115,7 @@ def setup_fit(
     names = element.parameter_names
     params = {q.name: q for q in element.parameters}
     defaults = {n: v for n, v in DEFAULT_FIXED.get(model, {}).items() if n in names}
+    defaults.update(element.default_fixed())
     if driven:
         defaults.pop("tau_coil", None)
     fixed_names = (set(defaults) - set(options.free)) | set(options.fixed)
@@ -135,6 +136,9 @@ def setup_fit(
     free = [k for k, n in enumerate(names) if n not in fixed_names]
     if not free:
         raise InputError("every parameter is fixed: nothing to fit (keys 'fixed', 'free')", src)
+    flat = element.unidentifiable({names[k] for k in free})
+    if flat:
+        raise InputError(flat, src)
     for k in free:
         values[k] = float(np.clip(values[k], lo[k], hi[k]))
     scale = np.array([max(abs(values[k]), 0.01 * (hi[k] - lo[k]), 1e-12) for k in free])

@@ -287,8 +287,8 @@ def make_element(
     cls = MODELS[model]
     opts = dict(model_options or {})
     allowed = {
-        "bouc_wen_modified": {"current_max", "forms", "separate_gamma", "coil_lag"},
-        "mr_tanh": {"current_max", "coil_lag"},
+        "bouc_wen_modified": {"current_max", "forms", "separate_gamma", "coil_lag", "force_offset"},
+        "mr_tanh": {"current_max", "coil_lag", "force_offset"},
     }[model]
     unknown = set(opts) - allowed
     if unknown:

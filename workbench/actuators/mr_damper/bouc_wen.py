@@ -424,18 +424,15 @@ class BoucWenDamper(ControlElement):
             zd = bouc_wen_rate(s[-1], v - yd, big_a, beta, gamma, n)
             return zd if drop_y else ca.vertcat(yd, zd)
 
-        offset = self.force_offset
+        offset = ("f_offset",) if self.force_offset else ()
 
         def rho_out(p: Any, i: Any) -> Any:
             parts = [self.law("c1", p, i), self._p(p, "k1"), self._p(p, "x0")]
-            if offset:
-                parts.append(self._p(p, "f_offset"))
-            return ca.vertcat(*parts)
+            return ca.vertcat(*parts, *[self._p(p, name) for name in offset])
 
         def output(phi: Any, x: Any, v: Any, ro: Any) -> Any:
-            if offset:  # the offset enters the force only, not the dynamics
-                return ro[0] * phi + ro[1] * (x - ro[2]) + ro[3]
-            return ro[0] * phi + ro[1] * (x - ro[2])
+            force = ro[0] * phi + ro[1] * (x - ro[2])
+            return force + ro[3] if offset else force  # the offset: force only, not dynamics
 
         def initial_state(x0: Any, v0: Any, rho: Any) -> Any:
             # docs/science.md §5: y(0) = x(0), z(0) = 0 (what gives the published 0.117)
@@ -446,7 +443,7 @@ class BoucWenDamper(ControlElement):
         return ConstantInputForm(
             states=("z",) if drop_y else ("y", "z"),
             dyn_names=dyn,
-            out_names=("c1", "k1", "x0") + (("f_offset",) if offset else ()),
+            out_names=("c1", "k1", "x0", *offset),
             rho_dyn=rho_dyn,
             rho_out=rho_out,
             rates=rates,

@@ -9,6 +9,7 @@ constant-input form by RK4.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import casadi as ca
@@ -17,6 +18,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from workbench.actuators.mr_damper import AlgebraicDamper, BoucWenDamper
+from workbench.actuators.registry import load_element
 from workbench.errors import InputError
 from workbench.identify.records import (
     fit_records,
@@ -214,3 +216,19 @@ def test_mr_tanh_f0_is_its_offset():
     )
     i = float(on.inverse(150.0, ca.DM(0, 1), x, v, p))
     assert float(on.force(ca.DM(0, 1), ca.DM([i]), x, v, p)) == pytest.approx(150.0)
+
+
+def test_force_scale_scales_the_offset(tmp_path: Path):
+    # a design's force_scale multiplies every force of the fitted damper, the offset too
+    nominal = BoucWenDamper(force_offset=True)
+    values = dict(zip(nominal.parameter_names, map(float, nominal.parameter_vector()), strict=True))
+    values["f_offset"] = 100.0
+    path = tmp_path / "d.json"
+    data = {"model": "bouc_wen_modified", "model_options": nominal.options(), "parameters": values}
+    path.write_text(json.dumps(data))
+    ref, half = load_element(path), load_element(path, {"force_scale": 0.5})
+    assert half.values["f_offset"] == 50.0 and ref.values["f_offset"] == 100.0
+    p, q = ca.DM(half.parameter_vector()), ca.DM(ref.parameter_vector())
+    s, u, x, v = ca.DM([0.001, 0.004]), ca.DM([0.5]), 0.003, 0.05
+    g = float(ref.force(s, u, x, v, q))
+    assert float(half.force(s, u, x, v, p)) == pytest.approx(0.5 * g, rel=1e-12)

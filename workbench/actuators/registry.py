@@ -113,8 +113,7 @@ def _scales_force(model: str, name: str, forms: dict[str, str]) -> bool:
 
     Modified Bouc–Wen: α, c0, c1, k0, k1 and f_offset (ẏ is invariant when all of α, k0,
     c0, c1 scale together; F = c1 ẏ + k1 (x − x0) + f_offset then scales); β, γ, A, n, x0
-    do not. Of a
-    current law q0 exp(q1 i) (``forms``) only q0 scales: q1 is a rate in 1/A.
+    do not. Of a current law q0 exp(q1 i) (``forms``) only q0 scales: q1 is a rate in 1/A.
     Algebraic tanh law: every coefficient but β and δ, which shape the tanh. The coil
     lag ``tau_coil`` (s) never scales.
     """

@@ -89,10 +89,13 @@ def _identify(args: argparse.Namespace, study: Path, out: Path, data_root: Path 
             raise InputError("--install refused: the fit did not converge", str(study))
         target = install_fit(result, REPO / "data" / "actuators", force=args.force)
         log.info("installed the fit as %s (the designs now use it)", target)
+    js = result.to_json()
+    flagged = _flagged_fit(result, js)
+    if flagged is not None and js.get("kind") == "model_choice":  # the chosen fit's flags
+        js |= {k: getattr(flagged, k) for k in ("fit_status", "at_bound", "poorly_determined")}
     if args.json:
-        print_json(result.to_json())
+        print_json(js)
     else:
-        js = result.to_json()
         print(f"{study.stem}: model {js['model']}, status {js['status']}")
         if js.get("kind") == "model_choice":  # one line per candidate
             print(f"  chosen ({js['criterion']}): {js['chosen']}")
@@ -101,11 +104,23 @@ def _identify(args: argparse.Namespace, study: Path, out: Path, data_root: Path 
         else:
             for rec in js["records"]:
                 print(f"  {rec['file']:<28} {rec['role']:<9} NRMSE {rec['nrmse']:.4f}")
+        if flagged is not None:
+            print(f"  fit status: {flagged.fit_status}")
+            for line in flagged.flag_lines():
+                print(f"  {line}")
         print(f"results: {out}")
     if not result.converged:
         log.error("the fit did not converge (status %s); partial result written", result.status)
         return 1
     return 0
+
+
+def _flagged_fit(result: Any, js: dict[str, Any]) -> Any:
+    """The record fit whose flags (``at_bound``, ``poorly_determined``) are reported: the
+    fit itself, a model choice's chosen candidate, or None (a force map, no choice)."""
+    if js.get("kind") == "model_choice":
+        return result.chosen_result()
+    return result if "at_bound" in js else None
 
 
 def _identify_body(args: argparse.Namespace, study: Path, out: Path, result: Any) -> int:

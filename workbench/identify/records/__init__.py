@@ -80,6 +80,7 @@ from workbench.identify.records.starts import convex_start
 from workbench.identify.records.study import (
     DEFAULT_FIXED,
     MODELS,
+    REFERENCES,
     FitOptions,
     RecordSpec,
     RecordStudy,
@@ -91,6 +92,7 @@ from workbench.identify.records.study import (
 __all__ = [
     "DEFAULT_FIXED",
     "MODELS",
+    "REFERENCES",
     "FitOptions",
     "FitProblem",
     "FitSetup",

@@ -47,6 +47,7 @@ from workbench.identify.records.simulation import (
 )
 from workbench.identify.records.starts import draw_starts, screen_starts
 from workbench.identify.records.study import (
+    REFERENCES,
     FitOptions,
     RecordStudy,
     load_study,
@@ -69,12 +70,31 @@ def _versions() -> dict[str, str]:
     }
 
 
-def _reference_element(study: RecordStudy) -> tuple[BoucWenDamper, np.ndarray] | None:
-    if not study.options.reference:
-        return None
+#: A reference fit: its element, its parameters (SI) and its ``name`` and ``label``
+#: (what tables and figures call it).
+_Reference = tuple[ControlElement, np.ndarray, dict[str, str]]
+
+
+def _utfsm_reference(study: RecordStudy) -> _Reference:
+    """The published UTFSM fit (docs/science.md §5) at the study's ``current_max``."""
     current_max = float(study.options.model_options.get("current_max", 1.0))
     ref = BoucWenDamper(current_max=current_max)
-    return ref, ref.parameter_vector(published_utfsm_parameters())
+    names = {"name": "published UTFSM fit (docs/science.md §5), SI", "label": "published fit"}
+    return ref, ref.parameter_vector(published_utfsm_parameters()), names
+
+
+#: Builders of the reference fits a study may name (``REFERENCES`` gives their sources).
+_REFERENCE_BUILDERS: dict[str, Callable[[RecordStudy], _Reference]] = {
+    "utfsm": _utfsm_reference,
+}
+
+
+def _reference_element(study: RecordStudy) -> _Reference | None:
+    """The reference the study names (element, parameters SI, names), or None."""
+    name = study.options.reference
+    if name is None:
+        return None
+    return _REFERENCE_BUILDERS[name](study)
 
 
 def fit_records(
@@ -148,13 +168,25 @@ def fit_records(
         warmup=opts.warmup,
         spec={"study": study.to_json(), "versions": _versions()},
     )
-    say(
-        f"{study.name}: mean NRMSE fit {_fmt(result.mean_nrmse('fit'))}, validate "
-        f"{_fmt(result.mean_nrmse('validate'))}; published fit "
-        f"{_fmt(result.reference_mean_nrmse('fit'))} / "
-        f"{_fmt(result.reference_mean_nrmse('validate'))} ({elapsed:.1f} s)"
-    )
+    say(_summary_line(result))
+    for line in result.flag_lines():
+        say(f"{study.name}: {line}")
     return result
+
+
+def _summary_line(result: IdentificationResult) -> str:
+    """The fit's one-line summary: mean NRMSE by role, the reference's, the fit status."""
+    text = (
+        f"{result.study}: mean NRMSE fit {_fmt(result.mean_nrmse('fit'))}, validate "
+        f"{_fmt(result.mean_nrmse('validate'))}"
+    )
+    if result.reference is not None:
+        text += (
+            f"; {result.reference.get('label', 'reference')} "
+            f"{_fmt(result.reference_mean_nrmse('fit'))} / "
+            f"{_fmt(result.reference_mean_nrmse('validate'))}"
+        )
+    return text + f"; {result.fit_status} ({result.elapsed_s:.1f} s)"
 
 
 def _frequency_response(
@@ -176,7 +208,8 @@ def _identity(
     status: str,
     converged: bool,
 ) -> dict[str, Any]:
-    """The result's study, model, status and parameter entries."""
+    """The result's study, model, status and parameter entries (with the bounds of the
+    free parameters, SI, as the fit held them)."""
     names = setup.names
     return {
         "study": study.name,
@@ -188,6 +221,10 @@ def _identity(
         "parameters": dict(zip(names, map(float, p_fit), strict=True)),
         "units": {q.name: q.unit for q in element.parameters},
         "fixed": tuple(n for k, n in enumerate(names) if k not in setup.free),
+        "bounds": {
+            names[idx]: (float(setup.lower[k]), float(setup.upper[k]))
+            for k, idx in enumerate(setup.free)
+        },
     }
 
 
@@ -264,14 +301,15 @@ def _standard_errors(
 def _reference_forces(
     study: RecordStudy, recs: Sequence[MeasuredRecord], threads: int
 ) -> tuple[list[np.ndarray | None], list[np.ndarray | None], dict[str, Any] | None]:
-    """The published fit along the records as given and on the model's own input."""
+    """The study's reference fit (None: no reference) along the records as given and on
+    the model's own input."""
     opts = study.options
     ref = _reference_element(study)
     f_ref: list[np.ndarray | None] = [None] * len(recs)
     f_ref_same: list[np.ndarray | None] = [None] * len(recs)
     if ref is None:
         return f_ref, f_ref_same, None
-    ref_el, ref_p = ref
+    ref_el, ref_p, names = ref
     ref_sub = [record_substeps(ref_el, r, opts, ref_p) for r in recs]
     f_ref_same = list(simulate_force(ref_el, ref_p, recs, ref_sub, threads))
     as_given = [r if r.v_column is None else dataclasses.replace(r, v=r.v_column) for r in recs]
@@ -281,7 +319,9 @@ def _reference_forces(
     else:
         f_ref = f_ref_same
     ref_info = {
-        "name": "published UTFSM fit (docs/science.md §5), SI",
+        "key": opts.reference,
+        **names,
+        "source": REFERENCES[str(opts.reference)],
         "model": ref_el.name,
         "parameters": dict(zip(ref_el.parameter_names, map(float, ref_p), strict=True)),
     }

@@ -95,6 +95,63 @@ def _mean(values: Sequence[float | None]) -> float | None:
     return float(np.mean(vals)) if vals else None
 
 
+#: A free parameter is "at a bound" when it ends within this fraction of its bound
+#: interval's width (upper − lower) of either bound, or beyond it (Ipopt may end a hair
+#: outside: it relaxes bounds by 1e-8 relative). An interior-point solution pushed onto a
+#: bound ends about 1e-8 of the width away from it; 1e-5 also catches a weakly active
+#: bound, whose distance is the final barrier parameter over a small multiplier.
+AT_BOUND_RTOL = 1e-5
+
+#: The rules of the flags, as the result's JSON states them.
+FLAG_RULES = {
+    "at_bound": f"a free parameter within {AT_BOUND_RTOL:g} x (upper - lower) of a bound, or "
+    "beyond it",
+    "poorly_determined": "a free parameter whose standard error is larger than |value| "
+    "(a missing or NaN standard error does not count)",
+}
+
+
+def bound_side(value: float, lower: float, upper: float, rtol: float = AT_BOUND_RTOL) -> str | None:
+    """Which bound a value ends on: ``"lower"``, ``"upper"`` or None (inside).
+
+    Parameters
+    ----------
+    value : float
+        The fitted value (SI).
+    lower, upper : float
+        Its bounds (SI); an infinite width falls back to ``rtol`` × max(1, |bound|).
+    rtol : float
+        Tolerance, relative to the width ``upper − lower`` (default :data:`AT_BOUND_RTOL`).
+
+    Returns
+    -------
+    str or None
+    """
+    width = upper - lower
+    for side, bound, gap in (("lower", lower, value - lower), ("upper", upper, upper - value)):
+        if not math.isfinite(bound):
+            continue
+        tol = rtol * (width if math.isfinite(width) else max(1.0, abs(bound)))
+        if gap <= tol:
+            return side
+    return None
+
+
+def poorly_determined(value: float, standard_error: float | None) -> bool:
+    """Whether a standard error is larger than its value in size (None or NaN: False).
+
+    Parameters
+    ----------
+    value : float
+        The fitted value (SI).
+    standard_error : float or None
+        Its standard error (same unit), None when there is none.
+    """
+    if standard_error is None or math.isnan(standard_error):
+        return False
+    return bool(standard_error > abs(value))
+
+
 @dataclass(frozen=True, eq=False)
 class IdentificationResult:
     """Outcome of a record-based identification.
@@ -129,13 +186,20 @@ class IdentificationResult:
     integrator
         Scheme, sub-steps, κ_max, stability factor, step-halving change of NRMSE.
     reference
-        The published UTFSM fit used as reference (name, parameters), or None.
+        The reference fit the study names (key, name, label, source, model, parameters),
+        or None when it names none.
     frequency_response
         The fitted element's input → force response (paper Fig. 6), or None.
     warmup
         Seconds left out of every measure.
     spec
         The resolved study specification and versions.
+    bounds
+        Name → (lower, upper) (SI) of every free parameter, as the fit held them (the
+        model's bounds unless the study's ``bounds`` sets them).
+
+    Flags (properties, from ``bounds`` and ``standard_errors``): :attr:`at_bound`,
+    :attr:`poorly_determined` and the :attr:`fit_status` that counts them.
     """
 
     study: str
@@ -158,6 +222,67 @@ class IdentificationResult:
     frequency_response: FrequencyResponse | None
     warmup: float
     spec: dict[str, Any]
+    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    def bound_side(self, name: str) -> str | None:
+        """The bound a free parameter ended on (:func:`bound_side`), None inside or fixed.
+
+        Parameters
+        ----------
+        name
+            A parameter name.
+        """
+        if name not in self.bounds or name in self.fixed:
+            return None
+        return bound_side(self.parameters[name], *self.bounds[name])
+
+    @property
+    def at_bound(self) -> list[str]:
+        """Names of the free parameters that ended on a bound (:data:`AT_BOUND_RTOL`)."""
+        return [n for n in self.parameters if self.bound_side(n) is not None]
+
+    @property
+    def poorly_determined(self) -> list[str]:
+        """Names of the free parameters whose standard error is larger than |value|."""
+        return [
+            n
+            for n, v in self.parameters.items()
+            if n not in self.fixed and poorly_determined(v, self.standard_errors.get(n))
+        ]
+
+    @property
+    def fit_status(self) -> str:
+        """``converged`` or ``not converged``, then what is flagged, e.g. ``converged, 2
+        parameters at a bound, 1 poorly determined`` (Ipopt's own words: :attr:`status`)."""
+        parts = ["converged" if self.converged else "not converged"]
+        n_bound, n_poor = len(self.at_bound), len(self.poorly_determined)
+        if n_bound:
+            parts.append(f"{n_bound} parameter{'s' if n_bound != 1 else ''} at a bound")
+        if n_poor:
+            parts.append(f"{n_poor} poorly determined")
+        return ", ".join(parts)
+
+    def flag_lines(self) -> list[str]:
+        """One line per kind of flag, naming the parameters (empty when none)."""
+        lines = []
+        if self.at_bound:
+            items = []
+            for n in self.at_bound:
+                side = self.bound_side(n)
+                bound = self.bounds[n][0 if side == "lower" else 1]
+                items.append(
+                    f"{n} = {self.parameters[n]:.6g} {self.units.get(n, '')} ({side} bound "
+                    f"{bound:.6g})".replace("  ", " ")
+                )
+            lines.append("at a bound: " + ", ".join(items))
+        if self.poorly_determined:
+            items = [
+                f"{n} = {self.parameters[n]:.4g} ± {self.standard_errors[n]:.3g} "
+                f"{self.units.get(n, '')}".rstrip()
+                for n in self.poorly_determined
+            ]
+            lines.append("poorly determined (standard error > |value|): " + ", ".join(items))
+        return lines
 
     def mean_nrmse(self, role: str | None = None) -> float | None:
         """Mean NRMSE of the fitted model over the records of a role (None: all).
@@ -201,10 +326,15 @@ class IdentificationResult:
                 "model_options": self.model_options,
                 "status": self.status,
                 "converged": self.converged,
+                "fit_status": self.fit_status,
+                "at_bound": self.at_bound,
+                "poorly_determined": self.poorly_determined,
+                "flag_rules": dict(FLAG_RULES),
                 "parameters": dict(self.parameters),
                 "standard_errors": dict(self.standard_errors),
                 "units": dict(self.units),
                 "fixed": list(self.fixed),
+                "bounds": {n: list(b) for n, b in self.bounds.items()},
                 "records": [r.to_json() for r in self.records],
                 "mean_nrmse": self.mean_nrmse(),
                 "mean_nrmse_by_role": by_role,
@@ -242,7 +372,9 @@ class IdentificationResult:
         return pd.DataFrame(rows)
 
     def parameter_frame(self) -> pd.DataFrame:
-        """Per-parameter table: name, value, unit, standard_error, fixed, reference."""
+        """Per-parameter table: name, value, unit, standard_error, fixed, reference,
+        lower, upper (the free parameters' bounds), at_bound (``lower``/``upper``/empty)
+        and poorly_determined."""
         ref = (self.reference or {}).get("parameters", {})
         return pd.DataFrame(
             [
@@ -253,6 +385,10 @@ class IdentificationResult:
                     "standard_error": self.standard_errors.get(n),
                     "fixed": n in self.fixed,
                     "reference": ref.get(n) if self.model == "bouc_wen_modified" else None,
+                    "lower": self.bounds.get(n, (None, None))[0],
+                    "upper": self.bounds.get(n, (None, None))[1],
+                    "at_bound": self.bound_side(n) or "",
+                    "poorly_determined": n in self.poorly_determined,
                 }
                 for n, v in self.parameters.items()
             ]
@@ -290,6 +426,7 @@ def _plot_loops(result: IdentificationResult, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     recs = list(result.records)
+    ref_label = (result.reference or {}).get("label", "reference")
     n = len(recs)
     ncol = min(5, n)
     nrow_groups = math.ceil(n / ncol)
@@ -305,7 +442,7 @@ def _plot_loops(result: IdentificationResult, path: Path) -> None:
             ax.plot(xs, rec.force, color="0.6", lw=0.8, label="measured")
             ax.plot(xs, rec.model, color="C0", lw=0.8, label="model")
             if rec.reference is not None:
-                ax.plot(xs, rec.reference, color="C3", lw=0.6, ls="--", label="published fit")
+                ax.plot(xs, rec.reference, color="C3", lw=0.6, ls="--", label=ref_label)
             ax.set_xlabel(label, fontsize=7)
             ax.set_ylabel("force F [N]", fontsize=7)
             ax.tick_params(labelsize=6)
@@ -389,27 +526,36 @@ def _signals_lines(study: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _report(result: IdentificationResult) -> str:
-    def fmt(v: float | None) -> str:
-        return "–" if v is None else f"{v:.4f}"
+def _fmt4(v: float | None) -> str:
+    return "–" if v is None else f"{v:.4f}"
 
+
+def _report(result: IdentificationResult) -> str:
+    """The Markdown report: how the fit went, its flags, the records and parameters."""
     velocity = result.spec.get("study", {}).get("velocity", "column")
     same = velocity != "column"
+    ref = result.reference
+    both = (
+        f"; the {ref.get('label', 'reference')} is shown both on the records as given and on "
+        "this same input"
+        if ref is not None
+        else ""
+    )
     lines = [
         f"# Identification: {result.study}",
         "",
         f"- model: `{result.model}` {json.dumps(result.model_options)}",
         f"- Ipopt status: {result.status} (converged: {result.converged}), "
         f"{result.iterations} iterations after screening, {result.elapsed_s:.1f} s",
+        f"- fit status: **{result.fit_status}**",
+        *[f"- {line}" for line in result.flag_lines()],
         f"- velocity input: {velocity}"
         + (
             " (as given in the records)"
             if not same
-            else " (derived from the stroke, see signals below; the published fit is shown "
-            "both on the records as given and on this same input)"
+            else f" (derived from the stroke, see signals below{both})"
             if velocity == "derived"
-            else " (central differences of the stroke; the published fit is shown both on the "
-            "records as given and on this same input)"
+            else f" (central differences of the stroke{both})"
         ),
     ]
     lines += _signals_lines(result.spec.get("study", {}))
@@ -421,24 +567,14 @@ def _report(result: IdentificationResult) -> str:
                 f"{r.signals.get('time')}"
                 + ("" if not clipped else f"; input clipped to its range at {clipped} samples")
             )
-    for role, label in (
-        ("fit", "fit records"),
-        ("validate", "validation records"),
-        (None, "all records"),
-    ):
-        text = (
-            f"- {label}: mean NRMSE {fmt(result.mean_nrmse(role))} (published fit "
-            f"{fmt(result.reference_mean_nrmse(role))}"
-        )
-        if same:
-            text += f"; on the same input {fmt(result.reference_mean_nrmse_same_input(role))}"
-        lines.append(text + ")")
+    lines += _nrmse_lines(result, same)
     lines += [
         f"- NRMSE = ‖F_model − F_meas‖₂/‖F_meas − mean‖₂ (docs/science.md §5), warm-up "
         f"{result.warmup:g} s excluded; states start at y(0) = x(0), z(0) = 0.",
         f"- integrator: {result.integrator.get('scheme')}; step halving changes NRMSE by at "
         f"most {result.integrator.get('step_halving_max_change', float('nan')):.2g}",
     ]
+    lines += _bounds_lines(result)
     if result.frequency_response is not None:
         fr = result.frequency_response
         bw = "beyond the grid" if fr.bandwidth_hz is None else f"{fr.bandwidth_hz:.1f} Hz"
@@ -456,30 +592,80 @@ def _report(result: IdentificationResult) -> str:
     return "\n".join(lines)
 
 
+def _nrmse_lines(result: IdentificationResult, same: bool) -> list[str]:
+    """The report's mean NRMSE by role, with the reference's when the study names one."""
+    ref = result.reference
+    lines = []
+    for role, label in (
+        ("fit", "fit records"),
+        ("validate", "validation records"),
+        (None, "all records"),
+    ):
+        text = f"- {label}: mean NRMSE {_fmt4(result.mean_nrmse(role))}"
+        if ref is not None:
+            text += f" ({ref.get('label', 'reference')} {_fmt4(result.reference_mean_nrmse(role))}"
+            if same:
+                text += f"; on the same input {_fmt4(result.reference_mean_nrmse_same_input(role))}"
+            text += ")"
+        lines.append(text)
+    if ref is None:
+        lines.append("- reference: none (the study names no reference fit)")
+    else:
+        lines.append(f"- reference `{ref.get('key')}`: {ref.get('source', ref.get('name'))}")
+    return lines
+
+
+def _bounds_lines(result: IdentificationResult) -> list[str]:
+    """The report's lines on the bounds and the rules of the flags."""
+    own = sorted(result.spec.get("study", {}).get("options", {}).get("bounds", {}))
+    return [
+        "- bounds of the free parameters (table below): the model's own (docs/models.md)"
+        + (f", except {', '.join(own)} from the study's `bounds`" if own else ""),
+        f"- flags: at a bound = within {AT_BOUND_RTOL:g} of the bounds' width of a bound; "
+        "poorly determined = standard error larger than |value|",
+    ]
+
+
 def _report_tables(result: IdentificationResult, same: bool) -> list[str]:
     """The report's per-record and per-parameter tables (markdown lines)."""
 
-    def fmt(v: float | None) -> str:
-        return "–" if v is None else f"{v:.4f}"
+    def num(v: float | None, spec: str) -> str:
+        return "–" if v is None else format(v, spec)
 
-    lines: list[str] = []
-    head = "| record | role | current [A] | NRMSE | published fit |"
-    rule = "|---|---|---|---|---|"
-    if same:
-        head += " published, same input |"
+    ref = result.reference
+    label = None if ref is None else ref.get("label", "reference")
+    head = "| record | role | current [A] | NRMSE |"
+    rule = "|---|---|---|---|"
+    if label is not None:
+        head += f" {label} |"
         rule += "---|"
-    lines += ["", head, rule]
+        if same:
+            head += f" {label}, same input |"
+            rule += "---|"
+    lines: list[str] = ["", head, rule]
     for r in result.records:
         cur = f"{r.current:g}" if r.u is None else f"u(t): {np.min(r.u):g}–{np.max(r.u):g}"
-        row = f"| {r.file} | {r.role} | {cur} | {r.nrmse:.4f} | {fmt(r.nrmse_reference)} |"
-        if same:
-            row += f" {fmt(r.nrmse_reference_same_input)} |"
+        row = f"| {r.file} | {r.role} | {cur} | {r.nrmse:.4f} |"
+        if label is not None:
+            row += f" {_fmt4(r.nrmse_reference)} |"
+            if same:
+                row += f" {_fmt4(r.nrmse_reference_same_input)} |"
         lines.append(row)
-    lines += ["", "| parameter | value | unit | std. error | fixed |", "|---|---|---|---|---|"]
+    lines += [
+        "",
+        "| parameter | value | unit | std. error | lower | upper | fixed | flag |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for n, v in result.parameters.items():
-        se = result.standard_errors.get(n)
+        lo, hi = result.bounds.get(n, (None, None))
+        flags = []
+        if result.bound_side(n):
+            flags.append(f"at {result.bound_side(n)} bound")
+        if n in result.poorly_determined:
+            flags.append("poorly determined")
         lines.append(
             f"| {n} | {v:.6g} | {result.units.get(n, '')} | "
-            f"{'–' if se is None else f'{se:.3g}'} | {'yes' if n in result.fixed else ''} |"
+            f"{num(result.standard_errors.get(n), '.3g')} | {num(lo, '.6g')} | "
+            f"{num(hi, '.6g')} | {'yes' if n in result.fixed else ''} | {', '.join(flags)} |"
         )
     return lines

@@ -38,6 +38,17 @@ DEFAULT_FIXED: dict[str, dict[str, float | None]] = {
     "mr_tanh": {"tau_coil": None},
 }
 
+#: Reference fits a study may name (key ``reference``): name → what it is and where it
+#: comes from. A study evaluates its reference on the same records by the same code and
+#: reports its NRMSE beside the fit's; a study without one reports none. ``true`` in a
+#: study file is read as ``"utfsm"`` (the key was a bool before it named a reference).
+REFERENCES: dict[str, str] = {
+    "utfsm": "published UTFSM fit: the modified Bouc-Wen model fitted by the source of the "
+    "UTFSM records (thesis at Universidad Tecnica Federico Santa Maria, repository "
+    "DanielMaurelE/vRTHS_AMBC_MRdamper, MIT) over its 20 sinusoidal tests; A = 300, n = 2, "
+    "gamma = beta; docs/science.md §5",
+}
+
 # unit name → factor to SI, per column: the raw-signal path's table (one for both paths)
 _UNITS: dict[str, dict[str, float]] = UNITS
 _SI_UNITS = {"t": "s", "x": "m", "v": "m/s", "F": "N"}
@@ -64,7 +75,8 @@ _TOP_KEYS = {
     "kappa_margin": "largest hysteresis stiffness allowed, relative to the nominal",
     "stability_factor": "largest kappa |v| h allowed for RK4",
     "max_substep": "largest RK4 sub-step (s)",
-    "reference": "compare with the published UTFSM fit",
+    "reference": f"the reference fit evaluated beside the fit, one of {sorted(REFERENCES)}, "
+    "or false (none)",
     "threads": "threads for the record maps",
     "model_options": "options of the model",
     "description": "free text",
@@ -150,7 +162,9 @@ class FitOptions:
     max_substep
         Largest sub-step (s), default 1e-3.
     reference
-        Evaluate the published UTFSM fit on the same records (docs/science.md §5), default True.
+        Name of the reference fit evaluated on the same records (a key of
+        :data:`REFERENCES`: ``"utfsm"``, the published UTFSM fit, docs/science.md §5), or
+        None (default): no reference. ``True`` is read as ``"utfsm"``, ``False`` as None.
     threads
         Threads per record map, default the number of CPUs.
     model_options
@@ -172,9 +186,21 @@ class FitOptions:
     kappa_margin: float = 1.5
     stability_factor: float = 2.2
     max_substep: float = 1e-3
-    reference: bool = True
+    reference: str | None = None
     threads: int = 0
     model_options: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        ref = self.reference
+        if ref is True:
+            object.__setattr__(self, "reference", "utfsm")
+        elif ref is False:
+            object.__setattr__(self, "reference", None)
+        elif ref is not None and ref not in REFERENCES:
+            raise InputError(
+                f"key 'reference': unknown reference {ref!r}; expected one of "
+                f"{sorted(REFERENCES)} or false (none)"
+            )
 
 
 @dataclass(frozen=True)
@@ -724,7 +750,7 @@ def _load_options(top: Section, src: str) -> FitOptions:
             src,
         )
     if top.has("reference"):
-        kw["reference"] = top.get("reference", bool)
+        kw["reference"] = _reference(top)
     kw |= _parameter_tables(top, src)
     if top.has("free"):
         free = top.get("free", list, what="a list of names")
@@ -737,6 +763,30 @@ def _load_options(top: Section, src: str) -> FitOptions:
         return FitOptions(**kw)
     except InputError as exc:  # pragma: no cover - the getters raise with the key already
         raise InputError(str(exc), src) from exc
+
+
+def _reference(top: Section) -> str | None:
+    """The study's ``reference``: a name of :data:`REFERENCES`, ``true`` (read as
+    ``"utfsm"``) or ``false`` (None: no reference).
+
+    Parameters
+    ----------
+    top : Section
+        The study's top level.
+
+    Returns
+    -------
+    str or None
+    """
+    what = f"a reference name, one of {sorted(REFERENCES)}, or false (no reference)"
+    ref = top.get("reference", (str, bool), what=what)
+    if ref is True:
+        return "utfsm"
+    if ref is False:
+        return None
+    if ref not in REFERENCES:
+        raise top.error("reference", f"unknown reference {ref!r}; expected {what}")
+    return ref
 
 
 def _parameter_tables(top: Section, src: str) -> dict[str, Any]:

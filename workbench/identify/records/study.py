@@ -749,8 +749,9 @@ def _load_options(top: Section, src: str) -> FitOptions:
             "2.785; expected a smaller value",
             src,
         )
-    if top.has("reference"):
-        kw["reference"] = _reference(top)
+    if top.has("reference"):  # a name, or true/false; FitOptions checks the name
+        what = f"a reference name, one of {sorted(REFERENCES)}, or false (no reference)"
+        kw["reference"] = top.get("reference", (str, bool), what=what)
     kw |= _parameter_tables(top, src)
     if top.has("free"):
         free = top.get("free", list, what="a list of names")
@@ -761,32 +762,8 @@ def _load_options(top: Section, src: str) -> FitOptions:
         kw["model_options"] = dict(top.get("model_options", dict))
     try:
         return FitOptions(**kw)
-    except InputError as exc:  # pragma: no cover - the getters raise with the key already
+    except InputError as exc:  # an unknown reference name (the getters name the file)
         raise InputError(str(exc), src) from exc
-
-
-def _reference(top: Section) -> str | None:
-    """The study's ``reference``: a name of :data:`REFERENCES`, ``true`` (read as
-    ``"utfsm"``) or ``false`` (None: no reference).
-
-    Parameters
-    ----------
-    top : Section
-        The study's top level.
-
-    Returns
-    -------
-    str or None
-    """
-    what = f"a reference name, one of {sorted(REFERENCES)}, or false (no reference)"
-    ref = top.get("reference", (str, bool), what=what)
-    if ref is True:
-        return "utfsm"
-    if ref is False:
-        return None
-    if ref not in REFERENCES:
-        raise top.error("reference", f"unknown reference {ref!r}; expected {what}")
-    return ref
 
 
 def _parameter_tables(top: Section, src: str) -> dict[str, Any]:

@@ -118,6 +118,22 @@ def test_a_parameter_pushed_to_its_bound_is_flagged_in_json_report_and_stderr(tm
     assert params[0].split(",")[-4:] == ["lower", "upper", "at_bound", "poorly_determined"]
 
 
+def test_a_model_choice_prints_its_chosen_fits_flags(tmp_path, capsys):
+    # two candidates, the one with the narrow bounds chosen by name
+    study = _study(tmp_path, 'choose = "tanh"').read_text().replace('model = "mr_tanh"\n', "")
+    candidates = (
+        f'[[candidates]]\nname = "tanh"\nmodel = "mr_tanh"\n{NARROW}\n\n'
+        '[[candidates]]\nname = "tanh_wide"\nmodel = "mr_tanh"\n\n[[records]]'
+    )
+    choice = tmp_path / "choice.toml"
+    choice.write_text(study.replace("[[records]]", candidates, 1))
+    assert main(["identify", str(choice), "--json", "--out", str(tmp_path / "out")]) == 0
+    js = json.loads(capsys.readouterr().out)
+    assert js["kind"] == "model_choice" and js["chosen"] == "tanh"
+    assert sorted(js["at_bound"]) == ["beta", "c_0"]
+    assert js["fit_status"].startswith("converged, 2 parameters at a bound")
+
+
 def test_without_narrow_bounds_nothing_is_at_a_bound_and_the_text_output_lists_flags(
     tmp_path, capsys
 ):

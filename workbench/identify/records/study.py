@@ -43,10 +43,10 @@ DEFAULT_FIXED: dict[str, dict[str, float | None]] = {
 #: reports its NRMSE beside the fit's; a study without one reports none. ``true`` in a
 #: study file is read as ``"utfsm"`` (the key was a bool before it named a reference).
 REFERENCES: dict[str, str] = {
-    "utfsm": "published UTFSM fit: the modified Bouc-Wen model fitted by the source of the "
-    "UTFSM records (thesis at Universidad Tecnica Federico Santa Maria, repository "
+    "utfsm": "published UTFSM fit: the modified Bouc–Wen model fitted by the source of the "
+    "UTFSM records (thesis at Universidad Técnica Federico Santa María, repository "
     "DanielMaurelE/vRTHS_AMBC_MRdamper, MIT) over its 20 sinusoidal tests; A = 300, n = 2, "
-    "gamma = beta; docs/science.md §5",
+    "γ = β; docs/science.md §5",
 }
 
 # unit name → factor to SI, per column: the raw-signal path's table (one for both paths)

@@ -466,7 +466,10 @@ def _plot_frequency_response(fr: FrequencyResponse, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
-    a1.loglog(fr.frequencies_hz, fr.magnitude)
+    if np.any(np.asarray(fr.magnitude) > 0):
+        a1.loglog(fr.frequencies_hz, fr.magnitude)
+    else:  # an input with no effect on the force (e.g. its laws at a bound): nothing to log
+        a1.semilogx(fr.frequencies_hz, fr.magnitude)
     if fr.bandwidth_hz:
         a1.axvline(fr.bandwidth_hz, color="C3", ls="--", label=f"-3 dB: {fr.bandwidth_hz:.1f} Hz")
         a1.legend(fontsize=8)

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
 from workbench.cli.common import REPO, log, output_lock, print_json
 from workbench.errors import InputError
-from workbench.identify import identify_study, install_fit
+from workbench.identify import CHECKPOINT, identify_study, install_fit
 from workbench.identify.apparent_mass import ApparentMassResult, install_body
 from workbench.outputs import safe_stem
 
@@ -75,7 +78,35 @@ def cmd_identify(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("results") / safe_stem(study.stem)
     data_root = Path(args.data_root) if args.data_root else None
     with output_lock(out):
-        return _identify(args, study, out, data_root)
+        started = time.time()
+        # a kill (SIGTERM) interrupts like Ctrl-C, so that the run says what it kept
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGTERM, _interrupt) if main else None
+        try:
+            return _identify(args, study, out, data_root)
+        except KeyboardInterrupt:
+            kept = out / CHECKPOINT
+            if kept.is_file() and kept.stat().st_mtime >= started:
+                log.warning("interrupted: the fit Ipopt ended with is kept in %s", kept)
+            else:
+                log.warning("interrupted before Ipopt ended: no fit kept")
+            raise
+        finally:
+            if main:
+                signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM as an interrupt, so that a killed fit says what it kept.
+
+    Parameters
+    ----------
+    signum
+        The signal's number.
+    frame
+        The interrupted frame (unused).
+    """
+    raise KeyboardInterrupt
 
 
 def _identify(args: argparse.Namespace, study: Path, out: Path, data_root: Path | None) -> int:

@@ -15,6 +15,7 @@ goes to the force-map fit.
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 from collections.abc import Callable
@@ -24,9 +25,20 @@ from typing import Any
 from workbench.identify import apparent_mass, force_map, model_choice
 from workbench.identify import records as _records
 from workbench.identify.records import IdentificationResult, load_installed_fit
+from workbench.outputs import write_text
 from workbench.tomlfile import read_toml
 
-__all__ = ["IdentificationResult", "identify_study", "install_fit", "load_installed_fit"]
+__all__ = [
+    "CHECKPOINT",
+    "IdentificationResult",
+    "identify_study",
+    "install_fit",
+    "load_installed_fit",
+]
+
+#: The file a record fit writes the moment Ipopt ends (its parameters, status and
+#: objective), before the standard errors, figures and report: what a killed run keeps.
+CHECKPOINT = "fitted_parameters.json"
 
 log = logging.getLogger(__name__)
 
@@ -55,7 +67,8 @@ def identify_study(
     -------
     IdentificationResult, ApparentMassResult or the force-map fit's result
         Each carries ``status`` and ``converged``; a fit that did not converge is
-        returned (and written), not raised.
+        returned (and written), not raised. A record fit also writes
+        :data:`CHECKPOINT` the moment Ipopt ends, before its other files.
     """
     path = Path(path)
     spec = read_toml(path, "study")
@@ -72,7 +85,14 @@ def identify_study(
         say(f"results written to {out_dir}")
         return body_fit
     if "records" in spec:
-        result = _records.run_study(path, data_root=data_root, progress=say)
+        kept = out_dir / CHECKPOINT
+
+        def keep(fit: dict[str, Any]) -> None:  # the fit, the moment Ipopt ends
+            out_dir.mkdir(parents=True, exist_ok=True)
+            write_text(kept, json.dumps(fit, indent=2, allow_nan=True) + "\n")
+            say(f"kept the fitted parameters in {kept} (standard errors, figures follow)")
+
+        result = _records.run_study(path, data_root=data_root, progress=say, checkpoint=keep)
         result.write(out_dir)
         say(f"results written to {out_dir}")
         return result

@@ -66,7 +66,7 @@ from workbench.identify.records.data import (
     record_currents,
     record_mask,
 )
-from workbench.identify.records.fit import fit_records, run_study
+from workbench.identify.records.fit import fit_checkpoint, fit_records, run_study
 from workbench.identify.records.install import install_fit, load_installed_fit
 from workbench.identify.records.problem import (
     FitProblem,
@@ -102,6 +102,7 @@ __all__ = [
     "RecordSpec",
     "RecordStudy",
     "convex_start",
+    "fit_checkpoint",
     "fit_records",
     "gauss_newton_covariance",
     "install_fit",

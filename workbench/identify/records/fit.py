@@ -101,6 +101,7 @@ def fit_records(
     study: RecordStudy,
     records: Sequence[MeasuredRecord] | None = None,
     progress: Callable[[str], None] | None = None,
+    checkpoint: Callable[[dict[str, Any]], None] | None = None,
 ) -> IdentificationResult:
     """Fit a study's model to its fit records and evaluate it on all records.
 
@@ -111,7 +112,11 @@ def fit_records(
     records
         Its records, if already loaded (default: read them).
     progress
-        Called with one-line progress messages (default: ``logging`` at INFO).
+        Called with one-line progress messages (default: ``logging`` at INFO), also
+        while Ipopt runs (objective and step, at most every ``PROGRESS_INTERVAL_S``).
+    checkpoint
+        Called with :func:`fit_checkpoint` the moment Ipopt ends, before the standard
+        errors, the evaluation and the figures (a run killed later keeps its fit).
 
     Returns
     -------
@@ -130,15 +135,14 @@ def fit_records(
     recs = tuple(records) if records is not None else load_records(study)
     element = make_element(study.model, opts.model_options, src)
     setup, masks, threads, fit_idx, substeps_all = _prepare(study, recs, element)
-    fit_recs = [recs[k] for k in fit_idx]
-    fit_masks = [masks[k] for k in fit_idx]
-    fit_sub = [substeps_all[k] for k in fit_idx]
+    fit_recs, fit_masks, fit_sub = ([q[k] for k in fit_idx] for q in (recs, masks, substeps_all))
     say(
         f"{study.name}: {study.model}, {len(fit_recs)} fit and {len(recs) - len(fit_recs)} "
         f"validation records, {len(setup.free)} free parameters"
     )
     other_currents = [i for r in recs if r.role != "fit" for i in record_currents(r)]
     problem = FitProblem(setup, fit_recs, fit_masks, fit_sub, opts, threads, other_currents)
+    problem.cache.progress = say
     starts = draw_starts(problem, setup, element, fit_recs, fit_masks, fit_sub, opts, say)
     best, summaries = screen_starts(problem, setup, starts, opts, say)
     say(f"continuing from start {best[3] + 1} ({best[2]})")
@@ -147,12 +151,13 @@ def fit_records(
     converged = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     p_fit = setup.p_of(theta)
     say(f"Ipopt: {status} after {stats['iter_count']} iterations, objective {objective:.6f}")
+    if checkpoint is not None:
+        checkpoint(fit_checkpoint(study, element, p_fit, status, objective, stats, kept))
     se = _standard_errors(problem, setup, theta, fit_masks, say)
     fits, halving, ref_info = _evaluate(
         study, element, p_fit, recs, masks, substeps_all, setup, threads
     )
     fr = _frequency_response(element, p_fit, say)
-    elapsed = time.perf_counter() - t_start
     integrator = _integrator_info(element, recs, substeps_all, opts, setup, halving, problem, kept)
     result = IdentificationResult(
         **_identity(study, element, setup, p_fit, status, converged),
@@ -160,7 +165,7 @@ def fit_records(
         records=tuple(fits),
         objective=objective,
         iterations=int(stats["iter_count"]),
-        elapsed_s=elapsed,
+        elapsed_s=time.perf_counter() - t_start,
         starts=tuple(summaries),
         integrator=integrator,
         reference=ref_info,
@@ -168,10 +173,58 @@ def fit_records(
         warmup=opts.warmup,
         spec={"study": study.to_json(), "versions": _versions()},
     )
-    say(_summary_line(result))
-    for line in result.flag_lines():
-        say(f"{study.name}: {line}")
+    for line in [_summary_line(result)] + [f"{study.name}: {f}" for f in result.flag_lines()]:
+        say(line)
     return result
+
+
+def fit_checkpoint(
+    study: RecordStudy,
+    element: ControlElement,
+    p_fit: np.ndarray,
+    status: str,
+    objective: float,
+    stats: dict[str, Any],
+    kept: str,
+) -> dict[str, Any]:
+    """What a fit keeps the moment Ipopt ends: its parameters, status and objective.
+
+    Parameters
+    ----------
+    study
+        The study fitted.
+    element
+        Its element (parameter names and units).
+    p_fit
+        The fitted parameter vector (SI), in the element's order.
+    status
+        Ipopt's return status.
+    objective
+        ½ Σ NRMSE² over the fit records.
+    stats
+        Ipopt's statistics (``iter_count``).
+    kept
+        Which point was kept (the final iterate, or the best screened start).
+
+    Returns
+    -------
+    dict
+        Plain data: ``study``, ``model``, ``status``, ``objective``, ``iterations``,
+        ``kept``, ``parameters`` and ``units`` (SI), and ``stage`` (what was still to
+        come when it was written).
+    """
+    names = [q.name for q in element.parameters]
+    return {
+        "study": study.name,
+        "model": study.model,
+        "status": status,
+        "objective": float(objective),
+        "iterations": int(stats["iter_count"]),
+        "kept": kept,
+        "parameters": {n: float(v) for n, v in zip(names, p_fit, strict=True)},
+        "units": {q.name: q.unit for q in element.parameters},
+        "stage": "Ipopt ended; standard errors, evaluation, figures and report followed",
+    }
 
 
 def _summary_line(result: IdentificationResult) -> str:
@@ -422,6 +475,7 @@ def run_study(
     path: str | os.PathLike[str],
     data_root: str | os.PathLike[str] | None = None,
     progress: Callable[[str], None] | None = None,
+    checkpoint: Callable[[dict[str, Any]], None] | None = None,
 ) -> IdentificationResult:
     """Load a record-based study, read its records and fit (no files written).
 
@@ -433,6 +487,8 @@ def run_study(
         Folder of the records, overriding the study's ``data_root``.
     progress
         Called with progress messages.
+    checkpoint
+        Called with the fitted parameters the moment Ipopt ends (:func:`fit_records`).
     """
     study = load_study(path, data_root)
-    return fit_records(study, load_records(study), progress)
+    return fit_records(study, load_records(study), progress, checkpoint)

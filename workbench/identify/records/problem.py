@@ -4,7 +4,9 @@ the Gauss–Newton covariance (docs/science.md §5)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,6 +28,9 @@ from workbench.identify.records.study import (
     DEFAULT_FIXED,
     FitOptions,
 )
+
+#: Least time between two progress lines of a running Ipopt fit, s.
+PROGRESS_INTERVAL_S = 10.0
 
 
 @dataclass
@@ -155,6 +160,9 @@ class _GaussNewtonCache(ca.Callback):
         self.key: np.ndarray | None = None
         self.value: list[np.ndarray] = []
         self.evaluations = 0
+        #: Called with a progress line at most every PROGRESS_INTERVAL_S while Ipopt runs.
+        self.progress: Callable[[str], None] | None = None
+        self._said = time.perf_counter()
         self.construct("gauss_newton_cache", {})
 
     def get_n_in(self) -> int:
@@ -181,10 +189,23 @@ class _GaussNewtonCache(ca.Callback):
         theta = np.array(arg[0]).ravel()
         if self.key is None or not np.array_equal(theta, self.key):
             r, jac = self.residuals(theta)
+            step = math.nan if self.key is None else float(np.linalg.norm(theta - self.key))
             self.value = [0.5 * float(r @ r), jac.T @ r, jac.T @ jac]
             self.key = theta.copy()
             self.evaluations += 1
+            self._report(step)
         return [ca.DM(v) for v in self.value]
+
+    def _report(self, step: float) -> None:
+        """A progress line (objective, scaled step) when PROGRESS_INTERVAL_S has passed."""
+        now = time.perf_counter()
+        if self.progress is None or now - self._said < PROGRESS_INTERVAL_S:
+            return
+        self._said = now
+        self.progress(
+            f"  Ipopt: evaluation {self.evaluations}, objective {self.value[0]:.6g}, "
+            f"scaled step {step:.3g}"
+        )
 
 
 class FitProblem:

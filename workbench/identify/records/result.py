@@ -419,6 +419,28 @@ class IdentificationResult:
         return out
 
 
+#: Most samples of one record drawn in a figure; longer records are drawn decimated, so
+#: that the figures of a long record take a bounded time.
+FIGURE_SAMPLES = 20_000
+
+
+def figure_stride(samples: int) -> int:
+    """Every how many samples a figure draws a record of ``samples`` samples.
+
+    Parameters
+    ----------
+    samples
+        Samples of the record.
+
+    Returns
+    -------
+    int
+        1 up to :data:`FIGURE_SAMPLES` samples, else the least stride that keeps at
+        most that many.
+    """
+    return max(1, math.ceil(samples / FIGURE_SAMPLES))
+
+
 def _plot_loops(result: IdentificationResult, path: Path) -> None:
     import matplotlib  # heavy third-party library, imported only when a figure is drawn
 
@@ -439,10 +461,18 @@ def _plot_loops(result: IdentificationResult, path: Path) -> None:
             ((rec.x * 1e3, "stroke x [mm]"), (rec.v * 1e3, "velocity v [mm/s]"))
         ):
             ax = axes[row + off][col]
-            ax.plot(xs, rec.force, color="0.6", lw=0.8, label="measured")
-            ax.plot(xs, rec.model, color="C0", lw=0.8, label="model")
+            every = figure_stride(len(xs))  # long records: a bounded number of points
+            ax.plot(xs[::every], rec.force[::every], color="0.6", lw=0.8, label="measured")
+            ax.plot(xs[::every], rec.model[::every], color="C0", lw=0.8, label="model")
             if rec.reference is not None:
-                ax.plot(xs, rec.reference, color="C3", lw=0.6, ls="--", label=ref_label)
+                ax.plot(
+                    xs[::every],
+                    rec.reference[::every],
+                    color="C3",
+                    lw=0.6,
+                    ls="--",
+                    label=ref_label,
+                )
             ax.set_xlabel(label, fontsize=7)
             ax.set_ylabel("force F [N]", fontsize=7)
             ax.tick_params(labelsize=6)

@@ -27,6 +27,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
+from workbench.actuators.mr_damper import BoucWenDamper
 from workbench.cli import export as export_command
 from workbench.closed_loop import ClosedLoop
 from workbench.controller import ControlStrategy, VelocitySensor
@@ -483,3 +484,15 @@ def test_workbench_cli_registers_export():
     if "export" not in sub.choices:
         pytest.skip("workbench.cli does not register workbench.cli.export yet")
     assert sub.choices["export"].get_default("func").__name__ == "cmd_export"
+
+
+def test_a_voltage_driven_damper_exports_a_voltage_command(semi):
+    # the command follows the element's input: Spencer's voltage form commands volts
+    spec = semi.system("semi-active")
+    volts = BoucWenDamper(input="voltage")
+    ctrl = DigitalController(volts, volts.parameter_vector(), spec.sensor, SEMI_GAINS, 500.0, 30.0)
+    assert [(c.name, c.unit, c.upper) for c in ctrl.commands] == [("voltage", "V", 1.0)]
+    amps = DigitalController(
+        spec.element, spec.element.parameter_vector(), spec.sensor, SEMI_GAINS, 500.0, 30.0
+    )
+    assert [(c.name, c.unit) for c in amps.commands] == [("current", "A")]

@@ -259,3 +259,14 @@ def test_the_shipped_reference_nrmse_is_unchanged(shared_data):
     assert result.reference_mean_nrmse() == pytest.approx(0.127584104994366, rel=1e-12)
     assert result.reference_mean_nrmse_same_input() == pytest.approx(0.11216275136281469, rel=1e-12)
     assert result.reference["name"] == "published UTFSM fit (docs/science.md §5), SI"
+
+
+def test_a_voltage_driven_study_is_refused_the_current_driven_reference(tmp_path):
+    study = _study(tmp_path, 'reference = "utfsm"\n[model_options]\ninput = "voltage"')
+    with pytest.raises(InputError, match=r"'utfsm' is a current-driven damper"):
+        fit_records(load_study(study), **QUIET)
+    # without a reference the voltage-driven fit runs, its laws per volt
+    plain = _study(tmp_path, '[model_options]\ninput = "voltage"')
+    result = fit_records(load_study(plain), **QUIET)
+    assert result.converged and result.units["c_1"] == "N s/(m V)"
+    assert result.reference is None

@@ -282,12 +282,24 @@ def test_without_the_lag_the_information_criteria_refuse_the_model(lagged_record
     assert bic_none - bic_lag > 100
 
 
-def test_on_off_input_column_through_a_lab_file(lagged_records, tmp_path):
+@pytest.mark.parametrize(
+    "column, unit, option, per_input",
+    [
+        ("coil_mA", "mA", "coil_lag = true", "A"),
+        # Spencer et al.'s voltage-driven form: the same first-order filter of the command
+        # (u̇ = −(u − v)/tau_coil), the laws written in the filtered voltage
+        ("command_mV", "mV", 'input = "voltage"', "V"),
+    ],
+)
+def test_on_off_input_column_through_a_lab_file(
+    lagged_records, tmp_path, column, unit, option, per_input
+):
     """The issue's case end to end: one lab file (CSV with a header, stroke in mm, force in
-    kN, the coil current as a column in mA, no velocity column), read by a study's
-    [signals] table, velocity derived from the stroke, the record split into a fit part
-    (first 2 s) and a validation part; the coil lag and the laws are recovered within 3
-    standard errors from the file as they are from the arrays."""
+    kN, the command as a column in mA — or, for a voltage-driven damper, in mV — no
+    velocity column), read by a study's [signals] table, velocity derived from the
+    stroke, the record split into a fit part (first 2 s) and a validation part; the
+    command's lag and the laws are recovered within 3 standard errors from the file as
+    they are from the arrays, and the validation NRMSE is at the noise floor."""
     from workbench.identify import identify_study
 
     el, truth, recs, floors = lagged_records
@@ -300,7 +312,7 @@ def test_on_off_input_column_through_a_lab_file(lagged_records, tmp_path):
         tmp_path / "onoff.csv",
         table,
         delimiter=";",
-        header="time_s;stroke_mm;force_kN;coil_mA",
+        header=f"time_s;stroke_mm;force_kN;{column}",
         comments="",
         fmt="%.9g",
     )
@@ -323,12 +335,12 @@ fixed = {{ {fixed} }}
 start = {{ {start} }}
 bounds = {{ tau_coil = [1e-3, 0.1] }}
 [model_options]
-coil_lag = true
+{option}
 [signals]
 delimiter = ";"
 header = true
-columns = {{ time_s = "t", stroke_mm = "x", force_kN = "F", coil_mA = "u" }}
-units = {{ t = "s", x = "mm", F = "kN", u = "mA" }}
+columns = {{ time_s = "t", stroke_mm = "x", force_kN = "F", {column} = "u" }}
+units = {{ t = "s", x = "mm", F = "kN", u = "{unit}" }}
 velocity_filter = {{ method = "central" }}
 split = {{ time_s = 2.0 }}
 [[records]]
@@ -352,3 +364,5 @@ file = "onoff.csv"
     clean, noisy = floors["validate"]
     floor = nrmse(clean[100:], noisy[100:])
     assert validate.nrmse < 1.1 * floor, (validate.nrmse, floor)
+    assert result.units["alpha_1"] == f"N/m/{per_input}"  # the laws per unit of command
+    assert result.units["tau_coil"] == "s"

@@ -12,8 +12,10 @@ import numpy as np
 from workbench.actuators.base import ControlElement, InputChannel, Parameter, Sym
 from workbench.actuators.mr_damper.convex import convex_start_tanh
 from workbench.actuators.mr_damper.laws import (
+    INPUT_UNITS,
     ConstantInputForm,
     _check_current_max,
+    _check_input,
     _coil_lag_parameter,
     published_utfsm_parameters,
 )
@@ -42,6 +44,12 @@ class AlgebraicDamper(ControlElement):
         Accepted for symmetry with :class:`BoucWenDamper` and changes nothing: ``f0`` is
         this model's constant force offset (N), always in the law and free by default,
         and the law has no ``x0`` to trade against it (``k x``, not ``k (x − x0)``).
+    input
+        The command: ``"current"`` (A, the default) or ``"voltage"`` (V): Spencer et
+        al.'s (1997) voltage-driven form, whose laws are written in the command filtered
+        by his first-order filter u̇ = −(u − v)/``tau_coil`` (η = 1/``tau_coil``), so a
+        voltage implies the filter state and ``tau_coil``; the laws' units are then per
+        V, and ``current_max`` is the command's upper limit in V.
 
     Notes
     -----
@@ -63,9 +71,11 @@ class AlgebraicDamper(ControlElement):
         current_max: float = 1.0,
         coil_lag: bool = False,
         force_offset: bool = False,
+        input: str = "current",  # noqa: A002 - the study key's name
     ) -> None:
         self.current_max = _check_current_max(current_max)
-        self.coil_lag = bool(coil_lag)
+        self.input = _check_input(input)
+        self.coil_lag = bool(coil_lag) or self.input == "voltage"
         if not isinstance(force_offset, bool):
             raise InputError(
                 f"model_options.force_offset must be true or false, not {force_offset!r}"
@@ -86,16 +96,23 @@ class AlgebraicDamper(ControlElement):
         z_s = np.sqrt(pub["A"] / (2 * beta))
         c_line = np.polynomial.polynomial.polyfit(i, c0 * c1 / (c0 + c1), 1)
         a_line = np.polynomial.polynomial.polyfit(i, c1 * alpha * z_s / (c0 + c1), 1)
-        im = self.current_max
+        im, iu = self.current_max, INPUT_UNITS[self.input]
         params = [
-            Parameter("c_0", "N s/m", 0.0, 1e5, float(c_line[0]), "viscous damping at 0 A"),
+            Parameter("c_0", "N s/m", 0.0, 1e5, float(c_line[0]), f"viscous damping at 0 {iu}"),
             Parameter(
-                "c_1", "N s/(m A)", -1e5 / im, 1e5 / im, float(c_line[1]), "viscous damping per A"
+                "c_1",
+                f"N s/(m {iu})",
+                -1e5 / im,
+                1e5 / im,
+                float(c_line[1]),
+                f"viscous damping per {iu}",
             ),
             Parameter("k", "N/m", -1e4, 1e5, pub["k1"], "stiffness"),
             Parameter("f0", "N", -1e3, 1e3, 0.0, "force offset"),
-            Parameter("alpha_0", "N", 0.0, 1e4, float(a_line[0]), "yield force at 0 A"),
-            Parameter("alpha_1", "N/A", -1e4 / im, 1e4 / im, float(a_line[1]), "yield force per A"),
+            Parameter("alpha_0", "N", 0.0, 1e4, float(a_line[0]), f"yield force at 0 {iu}"),
+            Parameter(
+                "alpha_1", f"N/{iu}", -1e4 / im, 1e4 / im, float(a_line[1]), f"yield force per {iu}"
+            ),
             Parameter("beta", "s/m", 0.0, 1e4, 200.0, "velocity sharpness of the tanh"),
             Parameter("delta", "1/m", -1e3, 1e3, 0.0, "stroke term inside the tanh"),
         ]
@@ -109,7 +126,7 @@ class AlgebraicDamper(ControlElement):
 
     @property
     def inputs(self) -> tuple[InputChannel, ...]:
-        return (InputChannel("current", "A", 0.0, self.current_max),)
+        return (InputChannel(self.input, INPUT_UNITS[self.input], 0.0, self.current_max),)
 
     @property
     def parameters(self) -> tuple[Parameter, ...]:
@@ -121,6 +138,8 @@ class AlgebraicDamper(ControlElement):
         out: dict[str, Any] = {"current_max": self.current_max, "coil_lag": self.coil_lag}
         if self.force_offset:  # only when on: results without it stay as they were
             out["force_offset"] = True
+        if self.input != "current":
+            out["input"] = self.input
         return out
 
     def _p(self, p: Any, name: str) -> Any:

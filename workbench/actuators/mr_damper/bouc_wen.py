@@ -13,9 +13,11 @@ from workbench.actuators.mr_damper.convex import convex_start_bouc_wen, rescale_
 from workbench.actuators.mr_damper.laws import (
     _INVERSE_ITERATIONS,
     CURRENT_LAWS,
+    INPUT_UNITS,
     ConstantInputForm,
     _approximate_law,
     _check_current_max,
+    _check_input,
     _coil_lag_parameter,
     _law_parameters,
     bouc_wen_rate,
@@ -85,6 +87,12 @@ class BoucWenDamper(ControlElement):
         the offset the element holds ``x0`` fixed at 0 (:meth:`default_fixed`) and
         refuses a fit that frees both (:meth:`unidentifiable`). Default off: the model
         is the published one.
+    input
+        The command: ``"current"`` (A, the default) or ``"voltage"`` (V): Spencer et
+        al.'s (1997) voltage-driven form, whose laws are written in the command filtered
+        by his first-order filter u̇ = −(u − v)/``tau_coil`` (η = 1/``tau_coil``), so a
+        voltage implies the filter state and ``tau_coil``; the laws' units are then per
+        V, and ``current_max`` is the command's upper limit in V.
 
     Notes
     -----
@@ -129,10 +137,12 @@ class BoucWenDamper(ControlElement):
         separate_gamma: bool = False,
         coil_lag: bool = False,
         force_offset: bool = False,
+        input: str = "current",  # noqa: A002 - the study key's name
     ) -> None:
         self.current_max = _check_current_max(current_max)
         self.separate_gamma = bool(separate_gamma)
-        self.coil_lag = bool(coil_lag)
+        self.input = _check_input(input)
+        self.coil_lag = bool(coil_lag) or self.input == "voltage"
         if not isinstance(force_offset, bool):
             raise InputError(
                 f"model_options.force_offset must be true or false, not {force_offset!r}"
@@ -189,7 +199,9 @@ class BoucWenDamper(ControlElement):
                 nominal = _approximate_law(form, _published_law_values(law), self.current_max)
             # with a separate γ, β may be negative within |β| ≤ γ (see admissible)
             signed = law == "beta" and self.separate_gamma
-            params += _law_parameters(law, form, self.current_max, nominal, signed)
+            params += _law_parameters(
+                law, form, self.current_max, nominal, signed, INPUT_UNITS[self.input]
+            )
         if self.coil_lag:
             params.append(_coil_lag_parameter())
         return tuple(params)
@@ -200,7 +212,7 @@ class BoucWenDamper(ControlElement):
 
     @property
     def inputs(self) -> tuple[InputChannel, ...]:
-        return (InputChannel("current", "A", 0.0, self.current_max),)
+        return (InputChannel(self.input, INPUT_UNITS[self.input], 0.0, self.current_max),)
 
     @property
     def parameters(self) -> tuple[Parameter, ...]:
@@ -217,6 +229,8 @@ class BoucWenDamper(ControlElement):
         }
         if self.force_offset:  # only when on: results without it stay as they were
             out["force_offset"] = True
+        if self.input != "current":
+            out["input"] = self.input
         return out
 
     def default_fixed(self) -> dict[str, float | None]:

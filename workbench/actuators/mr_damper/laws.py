@@ -257,10 +257,17 @@ class ConstantInputForm:
 
 
 def _law_parameters(
-    law: str, form: str, current_max: float, nominal: Sequence[float], signed: bool = False
+    law: str,
+    form: str,
+    current_max: float,
+    nominal: Sequence[float],
+    signed: bool = False,
+    input_unit: str = "A",
 ) -> list[Parameter]:
-    """Parameters of one current law, with bounds scaled to the current range; ``signed``
-    lets the law (its value at 0 A) be negative."""
+    """Parameters of one law of the command, with bounds scaled to the command's range;
+    ``signed`` lets the law (its value at 0) be negative; ``input_unit`` the command's
+    unit (A for a current, V for Spencer's filtered voltage)."""
+    iu = input_unit
     unit = _LAW_UNITS[law]
     limit = _LAW_LIMITS[law]
     out = []
@@ -270,7 +277,7 @@ def _law_parameters(
             out.append(
                 Parameter(
                     f"{law}_1",
-                    "1/A",
+                    f"1/{iu}",
                     -rate_limit,
                     rate_limit,
                     float(nom),
@@ -282,11 +289,11 @@ def _law_parameters(
             lo, hi = (-limit if signed else 0.0), limit
         else:
             lo, hi = -limit / current_max**k, limit / current_max**k
-        u = unit if k == 0 else f"{unit}/A" if k == 1 else f"{unit}/A^{k}"
+        u = unit if k == 0 else f"{unit}/{iu}" if k == 1 else f"{unit}/{iu}^{k}"
         desc = (
             f"{_LAW_TEXT[law]}: coefficient of i^{k}"
             if form != "exponential"
-            else (f"{_LAW_TEXT[law]}: value at 0 A")
+            else (f"{_LAW_TEXT[law]}: value at 0 {iu}")
         )
         out.append(Parameter(f"{law}_{k}", u, lo, hi, float(np.clip(nom, lo, hi)), desc))
     return out
@@ -321,6 +328,20 @@ def _check_current_max(current_max: float) -> float:
     if not math.isfinite(value) or value <= 0:
         raise InputError(f"current_max must be a positive number of A, got {current_max!r}")
     return value
+
+
+#: The command of an MR damper and its unit: a coil current, or Spencer's voltage.
+INPUT_UNITS = {"current": "A", "voltage": "V"}
+
+
+def _check_input(value: Any) -> str:
+    """The damper's command, ``"current"`` or ``"voltage"`` (``[model_options] input``)."""
+    if value not in INPUT_UNITS:
+        raise InputError(
+            f"model_options.input = {value!r}; expected one of {sorted(INPUT_UNITS)} "
+            "(voltage: Spencer's first-order filter of the voltage, time constant tau_coil)"
+        )
+    return str(value)
 
 
 def _coil_lag_parameter() -> Parameter:

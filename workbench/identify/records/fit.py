@@ -76,7 +76,17 @@ _Reference = tuple[ControlElement, np.ndarray, dict[str, str]]
 
 
 def _utfsm_reference(study: RecordStudy) -> _Reference:
-    """The published UTFSM fit (docs/science.md §5) at the study's ``current_max``."""
+    """The published UTFSM fit (docs/science.md §5) at the study's ``current_max``.
+
+    A current-driven damper: a study whose damper is commanded by a voltage is refused
+    it (its records' command is not that damper's coil current).
+    """
+    if study.options.model_options.get("input", "current") != "current":
+        raise InputError(
+            "key 'reference': 'utfsm' is a current-driven damper, not comparable with a "
+            "voltage-driven one; name no reference",
+            str(study.path),
+        )
     current_max = float(study.options.model_options.get("current_max", 1.0))
     ref = BoucWenDamper(current_max=current_max)
     names = {"name": "published UTFSM fit (docs/science.md §5), SI", "label": "published fit"}

@@ -313,8 +313,15 @@ def make_element(
     cls = MODELS[model]
     opts = dict(model_options or {})
     allowed = {
-        "bouc_wen_modified": {"current_max", "forms", "separate_gamma", "coil_lag", "force_offset"},
-        "mr_tanh": {"current_max", "coil_lag", "force_offset"},
+        "bouc_wen_modified": {
+            "current_max",
+            "forms",
+            "separate_gamma",
+            "coil_lag",
+            "force_offset",
+            "input",
+        },
+        "mr_tanh": {"current_max", "coil_lag", "force_offset", "input"},
     }[model]
     unknown = set(opts) - allowed
     if unknown:

@@ -270,3 +270,13 @@ def test_a_voltage_driven_study_is_refused_the_current_driven_reference(tmp_path
     result = fit_records(load_study(plain), **QUIET)
     assert result.converged and result.units["c_1"] == "N s/(m V)"
     assert result.reference is None
+
+
+def test_an_unknown_command_kind_is_refused_by_key_with_exit_2(tmp_path, capsys):
+    study = _study(tmp_path, '[model_options]\ninput = "volts"')
+    out = tmp_path / "out"
+    assert main(["identify", str(study), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "model_options.input = 'volts'; expected one of ['current', 'voltage']" in err
+    assert str(study) in err and "Traceback" not in err
+    assert not (out / "fitted_parameters.json").exists()  # refused before any fit

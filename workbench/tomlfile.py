@@ -339,6 +339,17 @@ class Section:
             raise self.error(key, f"expected {expected}", value=shown)
         return int(value) if integer else value
 
+    def _two_numbers(self, key: str, unit: str, default: Any) -> tuple[float, float] | Any:
+        """``[a, b]`` as two floats (the default when the key is absent): what
+        :meth:`pair` and :meth:`interval` share before their own range checks."""
+        expected = f"[lower, upper]{_in(unit)}"
+        value = self.get(key, (list, tuple), default, what=expected)
+        if key not in self.data:
+            return value
+        if len(value) != 2 or not all(_is_number(v) for v in value):
+            raise self.error(key, f"expected {expected}", value=repr(value))
+        return float(value[0]), float(value[1])
+
     def pair(self, key: str, unit: str, default: Any = ...) -> tuple[float, float] | Any:
         """A pair ``[lower, upper]`` of finite numbers in ``unit``, 0 < lower < upper.
 
@@ -363,13 +374,9 @@ class Section:
             ``<label> = <value>; expected [lower, upper] in <unit>`` (not two numbers) or
             ``<label> = [lo, hi] <unit>; expected 0 < lower < upper``.
         """
-        expected = f"[lower, upper]{_in(unit)}"
-        value = self.get(key, (list, tuple), default, what=expected)
         if key not in self.data:
-            return value
-        if len(value) != 2 or not all(_is_number(v) for v in value):
-            raise self.error(key, f"expected {expected}", value=repr(value))
-        lo, hi = float(value[0]), float(value[1])
+            return self._two_numbers(key, unit, default)
+        lo, hi = self._two_numbers(key, unit, default)
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
             raise self.error(key, "expected 0 < lower < upper", value=f"[{lo:g}, {hi:g}] {unit}")
         return lo, hi
@@ -402,13 +409,9 @@ class Section:
             ``<label>: <value> is not finite`` or ``<label>: lower bound <lo> > upper
             bound <hi>``.
         """
-        expected = f"[lower, upper]{_in(unit)}"
-        value = self.get(key, (list, tuple), default, what=expected)
         if key not in self.data:
-            return value
-        if len(value) != 2 or not all(_is_number(v) for v in value):
-            raise self.error(key, f"expected {expected}", value=repr(value))
-        lo, hi = float(value[0]), float(value[1])
+            return self._two_numbers(key, unit, default)
+        lo, hi = self._two_numbers(key, unit, default)
         for v in (lo, hi):
             if not math.isfinite(v):
                 raise self.error(key, f"{v} is not finite")

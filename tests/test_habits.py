@@ -219,7 +219,17 @@ def test_no_import_cycle():
 #: The floors of docs/contributing.md ("Module layout"): a module imports from its own
 #: floor or below.
 FLOORS = {
-    1: {"errors", "outputs", "jsonsafe", "tomlfile", "defaults", "limits", "ks", "provenance"},
+    1: {
+        "errors",
+        "outputs",
+        "jsonsafe",
+        "tomlfile",
+        "defaults",
+        "limits",
+        "ks",
+        "provenance",
+        "jit",
+    },
     2: {"weighting", "excitation", "events", "metrics", "shaping"},
     3: {"body", "plant", "actuators", "identify", "record_input"},
     4: {"controller", "sensors", "timing", "callbacks", "closed_loop", "stability", "evaluation"},

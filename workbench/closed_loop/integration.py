@@ -2,41 +2,22 @@
 
 The classical fourth-order Runge–Kutta step with the base motion interpolated linearly
 within the sample, the end-stop buffers past the travel limit (docs/science.md §4) and
-the options of CasADi's C just-in-time compilation that every compiled simulation of the
-workbench uses.
+the options of CasADi's C just-in-time compilation (:mod:`workbench.jit`) that every
+compiled simulation of the workbench uses.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
 
 from workbench.errors import InputError
+from workbench.jit import JIT_OPTIONS, have_compiler
 
 __all__ = ["EndStops", "rk4_step", "have_compiler", "JIT_OPTIONS"]
-
-# Generated sources and objects go to the system's temporary folder, never to the
-# working directory (a killed process must not leave files in a user's checkout).
-_JIT_DIR = os.path.join(tempfile.gettempdir(), "workbench_jit")
-os.makedirs(_JIT_DIR, exist_ok=True)
-JIT_OPTIONS = {
-    "jit": True,
-    "compiler": "shell",
-    "jit_name": "workbench_jit",
-    "jit_temp_suffix": True,
-    "jit_options": {"flags": ["-O2"], "directory": _JIT_DIR + os.sep},
-}
-
-
-def have_compiler() -> bool:
-    """Whether a C compiler for CasADi's JIT (``cc`` or ``gcc``) is on the PATH."""
-    return shutil.which("cc") is not None or shutil.which("gcc") is not None
 
 
 @dataclass(frozen=True)

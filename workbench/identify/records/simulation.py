@@ -5,7 +5,7 @@ bound, the record features as CasADi graphs with their sensitivities
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,6 +26,7 @@ from workbench.identify.records.data import (
 from workbench.identify.records.study import (
     FitOptions,
 )
+from workbench.jit import JIT_OPTIONS, have_compiler
 
 
 # -- simulation along records --------------------------------------------------------------
@@ -103,6 +104,16 @@ def _lag_floor(
 
 
 _BLOCK = 16  # RK4 steps per mapaccum iteration
+
+#: Least number of RK4 steps (over all chains) for which the simulation of a driven fit is
+#: compiled to C (when a compiler is on the PATH): below it CasADi's virtual machine is
+#: done before the compiler would be (compiling takes some 10–20 s, a step with its
+#: sensitivities some 10 µs in the virtual machine).
+COMPILE_STEPS = 200_000
+
+#: RK4 steps per block of a chain with sensitivities (a block is one compiled function:
+#: longer blocks cost less per step but their Jacobian takes long to compile).
+_SENS_BLOCK = 8
 
 
 class _Features:
@@ -221,35 +232,48 @@ class _Features:
         sample), so one step function serves every record. The records are laid end
         to end in ``threads`` chains of equal length, each a ``mapaccum``; a reset flag
         restarts the state from ``initial_state`` at each record's first step. The chains
-        run in parallel (``map(..., "thread")``). Sensitivities: one forward sweep with
-        ``nv`` directions, the seed of direction d raising ρ_d of every record at once;
-        since a reset cuts every dependence on earlier records, the sweep returns
-        ∂φ/∂ρ_d of each record's own ρ.
+        run in parallel (``map(..., "thread")``), compiled to C when they are long
+        (:data:`COMPILE_STEPS`). Sensitivities ride along: the accumulated state carries
+        S = ∂s/∂ρ (ns × nv), advanced by each block's own Jacobian (the exact discrete
+        forward sensitivities of the RK4 steps), direction d raising ρ_d of every record
+        at once; since a reset sets S to ∂s₀/∂ρ and so cuts every dependence on earlier
+        records, the sweep returns ∂φ/∂ρ_d of each record's own ρ.
         """
         form = self.form
         ns, nv, nc = len(form.states), len(self.var), len(self.per_record)
-        nr = nv + nc
         driven = isinstance(form, _DrivenForm)
         nw = 8 if driven else 6
-        step = self._block_step(ns, nv, nr, nw, driven)
         cols, starts_out = _refined_columns(records, substeps, driven)
+        step = self._block_step(ns, nv, nv + nc, nw, driven, _SENS_BLOCK)
         nchain, length, place, w_all, rv_all, rc_all = _chains(
             records, cols, rv, rc, threads, nv, nc, nw
         )
-        self._run_chains(
-            step,
-            records,
-            jacobian,
-            (ns, nv, nr, nw),
-            nchain,
-            length,
-            place,
-            starts_out,
-            (w_all, rv_all, rc_all),
-        )
+        opts = JIT_OPTIONS if have_compiler() and nchain * length >= COMPILE_STEPS else {}
+        sizes = (ns, nv, nc, nw)
+        if driven and nc == 0:
+            # one ρ for every record (a driven form's is the parameter vector): carried
+            # in the state rather than read as a column per step
+            args = (ca.DM(np.hstack(w_all)), ca.repmat(rv[0], 1, nchain))
+            build = _carried_map
+        else:
+            args = (ca.DM(np.hstack(w_all)), ca.horzcat(*rv_all), ca.DM(np.hstack(rc_all)))
+            build = _chain_map
+        res_f = build(step, sizes, False, nchain, length, opts)(*args)
+        res_j = None
+        if jacobian and nv > 0:
+            res_j = build(step, sizes, True, nchain, length, opts)(*args)
 
-    def _block_step(self, ns: int, nv: int, nr: int, nw: int, driven: bool) -> ca.Function:
-        """``_BLOCK`` RK4 steps of the states with the features at both ends of each."""
+        def column(c: int, d: int, cols: np.ndarray) -> np.ndarray:
+            # within a chain block by block, each block direction by direction
+            block, k = np.divmod(cols, _SENS_BLOCK)
+            return c * length * nv + block * _SENS_BLOCK * nv + d * _SENS_BLOCK + k
+
+        self._pick(records, place, length, nv, starts_out, res_f, res_j, column)
+
+    def _block_step(
+        self, ns: int, nv: int, nr: int, nw: int, driven: bool, size: int = _BLOCK
+    ) -> ca.Function:
+        """``size`` RK4 steps of the states with the features at both ends of each."""
         form = self.form
 
         def rhs(s: Any, w: Any, rho: Any) -> Any:
@@ -281,62 +305,29 @@ class _Features:
         one = ca.Function("macro_step", [s, w, rho], [s1, phi])
         # K steps per mapaccum iteration: fewer calls of the VM, same arithmetic
         sb = ca.SX.sym("s", ns)
-        wb = ca.SX.sym("w", nw, _BLOCK)
-        rb = ca.SX.sym("rho", nr, _BLOCK)
+        wb = ca.SX.sym("w", nw, size)
+        rb = ca.SX.sym("rho", nr, size)
         state, phis_b = sb, []
-        for k in range(_BLOCK):
+        for k in range(size):
             state, ph = one(state, wb[:, k], rb[:, k])
             phis_b.append(ph)
         step = ca.Function("block_step", [sb, wb, rb], [state, ca.horzcat(*phis_b)])
         return step
 
-    def _run_chains(
+    def _pick(
         self,
-        step: ca.Function,
         records: Sequence[MeasuredRecord],
-        jacobian: bool,
-        sizes: tuple[int, int, int, int],
-        nchain: int,
-        length: int,
         place: dict[int, tuple[int, int]],
+        length: int,
+        nv: int,
         starts_out: list[np.ndarray],
-        data: tuple[list[np.ndarray], list[Any], list[np.ndarray]],
+        res_f: Any,
+        res_j: Any,
+        column: Callable[[int, int, np.ndarray], np.ndarray],
     ) -> None:
-        """Run the chains (with the forward sweep of sensitivities) and pick out each
-        record's features φ and their Jacobians."""
-        ns, nv, nr, nw = sizes
-        nc = nr - nv
-        w_all, rv_all, rc_all = data
-        chain = step.mapaccum(length // _BLOCK)
-        ws = ca.MX.sym("W", nw, length)
-        rvs = ca.MX.sym("RV", nv, length)
-        rcs = ca.MX.sym("RC", nc, length)
-        s_init = ca.DM.zeros(ns)
-        rho_cols = ca.vertcat(rvs, rcs)
-        states, phis = chain(s_init, ws, rho_cols)
-        with_jac = jacobian and nv > 0
-        args = (ca.DM(np.hstack(w_all)), ca.horzcat(*rv_all), ca.DM(np.hstack(rc_all)))
-        plain = ca.Function("chain", [ws, rvs, rcs], [phis]).map(nchain, "thread", nchain)
-        res_f = plain(*args)
-        res_j = None
-        if with_jac:
-            fwd = chain.forward(nv)
-            seeds = []
-            for d in range(nv):
-                unit = ca.DM(ca.Sparsity.triplet(nr, 1, [d], [0]), 1.0)
-                seeds.append(ca.repmat(unit, 1, length))
-            sens = fwd(
-                s_init,
-                ws,
-                rho_cols,
-                states,
-                phis,
-                ca.DM(ns, nv),
-                ca.DM(nw, length * nv),
-                ca.horzcat(*seeds),
-            )
-            sens_fn = ca.Function("chain_j", [ws, rvs, rcs], [phis, sens[1]])
-            res_j = sens_fn.map(nchain, "thread", nchain)(*args)
+        """Each record's features φ (and their Jacobians) from the chains' outputs;
+        ``column(c, d, cols)`` places the sensitivity of chain c in direction d at the
+        chain's columns ``cols``."""
         for j in range(len(records)):
             c, offset = place[j]
             base = c * length + offset
@@ -349,10 +340,93 @@ class _Features:
             self.phi_j.append(ca.vertcat(res_j[0][0, base], res_j[0][1, out_idx].T))
             blocks = []
             for d in range(nv):
-                b0 = c * length * nv + d * length + offset
-                idx = (b0 + starts_out[j]).tolist()
+                b0 = int(column(c, d, np.array([offset]))[0])
+                idx = column(c, d, offset + starts_out[j]).tolist()
                 blocks.append(ca.vertcat(res_j[1][0, b0], res_j[1][1, idx].T))
             self.jac.append(ca.horzcat(*blocks))
+
+
+def _chain_map(
+    step: ca.Function,
+    sizes: tuple[int, int, int, int],
+    sens: bool,
+    nchain: int,
+    length: int,
+    opts: dict[str, Any],
+) -> ca.Function:
+    """``chains(W, ρ_var, ρ_const) -> φ[, ∂φ/∂ρ_var]``: the chains of
+    :meth:`_Features._stateful` side by side (``map(..., "thread")``), each a
+    ``mapaccum`` of ``step`` (``_SENS_BLOCK`` RK4 steps) compiled with ``opts``. With
+    ``sens`` the accumulated state also carries S = ∂s/∂ρ_var, and the second output is
+    ∂φ/∂ρ_var, block by block and within a block direction by direction."""
+    ns, nv, nc, nw = sizes
+    nb = _SENS_BLOCK
+    ne = ns * nv if sens else 0
+    sa = ca.SX.sym("s", ns + ne)
+    wb = ca.SX.sym("w", nw, nb)
+    rvb = ca.SX.sym("rv", nv, nb)
+    rcb = ca.SX.sym("rc", nc, nb)
+    if not sens:
+        s_end, phis = step(sa, wb, ca.vertcat(rvb, rcb))
+        outs = [s_end, phis]
+    else:
+        delta = ca.SX.sym("delta", nv)  # raises ρ_var of every step of the block
+        s_in = sa[:ns]
+        s_d, phis_d = step(s_in, wb, ca.vertcat(rvb + ca.repmat(delta, 1, nb), rcb))
+        xs = ca.vertcat(s_in, delta)
+        grow = ca.vertcat(ca.reshape(sa[ns:], ns, nv), ca.DM.eye(nv))  # ∂[s; δ]/∂ρ
+        at_zero = ca.substitute(
+            [s_d, ca.mtimes(ca.jacobian(s_d, xs), grow), ca.jacobian(ca.vec(phis_d), xs)],
+            [delta],
+            [ca.SX.zeros(nv)],
+        )
+        s_end, ds_end, dphi = at_zero
+        outs = [
+            ca.vertcat(s_end, ca.reshape(ds_end, ne, 1)),
+            ca.substitute(phis_d, delta, ca.SX.zeros(nv)),
+            ca.reshape(ca.mtimes(dphi, grow), 2, nb * nv),  # (2·nb) × nv → 2 × nb·nv
+        ]
+    block = ca.Function("sens_block" if sens else "block", [sa, wb, rvb, rcb], outs, opts)
+    chain = block.mapaccum(length // nb)
+    ws = ca.MX.sym("W", nw, length)
+    rvs = ca.MX.sym("RV", nv, length)
+    rcs = ca.MX.sym("RC", nc, length)
+    res = chain(ca.DM.zeros(ns + ne), ws, rvs, rcs)
+    return ca.Function("chain", [ws, rvs, rcs], res[1:]).map(nchain, "thread", nchain)
+
+
+def _carried_map(
+    step: ca.Function,
+    sizes: tuple[int, int, int, int],
+    sens: bool,
+    nchain: int,
+    length: int,
+    opts: dict[str, Any],
+) -> ca.Function:
+    """``chains(W, ρ) -> φ[, ∂φ/∂ρ]`` as :func:`_chain_map` for a ρ shared by every
+    record and no ρ_const (a driven form): ρ rides in the accumulated state, constant
+    along it, so a step reads only its own signals."""
+    ns, nv, _, nw = sizes
+    nb = _SENS_BLOCK
+    ne = ns * nv if sens else 0
+    sa = ca.SX.sym("s", ns + nv + ne)
+    wb = ca.SX.sym("w", nw, nb)
+    s_in, r = sa[:ns], sa[ns : ns + nv]
+    s_end, phis = step(s_in, wb, ca.repmat(r, 1, nb))
+    outs = [ca.vertcat(s_end, r), phis]
+    if sens:
+        xs = ca.vertcat(s_in, r)
+        grow = ca.vertcat(ca.reshape(sa[ns + nv :], ns, nv), ca.DM.eye(nv))  # ∂[s; ρ]/∂ρ
+        ds_end = ca.mtimes(ca.jacobian(s_end, xs), grow)
+        outs[0] = ca.vertcat(outs[0], ca.reshape(ds_end, ne, 1))
+        dphi = ca.mtimes(ca.jacobian(ca.vec(phis), xs), grow)  # (2·nb) × nv
+        outs.append(ca.reshape(dphi, 2, nb * nv))
+    block = ca.Function("carried_block", [sa, wb], outs, opts)
+    chain = block.mapaccum(length // nb)
+    ws = ca.MX.sym("W", nw, length)
+    r0 = ca.MX.sym("r0", nv)
+    res = chain(ca.vertcat(ca.DM.zeros(ns), r0, ca.DM.zeros(ne)), ws)
+    return ca.Function("chain", [ws, r0], res[1:]).map(nchain, "thread", nchain)
 
 
 def _refined_columns(

@@ -23,6 +23,7 @@ from workbench.identify.records import (
     record_substeps,
     simulate_force,
 )
+from workbench.identify.records.fit import undetermined
 from workbench.identify.records.result import AT_BOUND_RTOL, bound_side, poorly_determined
 
 REPO = Path(__file__).resolve().parents[1]
@@ -166,6 +167,24 @@ def test_a_huge_standard_error_is_flagged_and_a_missing_one_is_not(tmp_path):
     # fixed parameters are never flagged, whatever their value and bounds
     fixed = dataclasses.replace(result, fixed=("c_0",), bounds={"c_0": (900.0, 2000.0)})
     assert "c_0" not in fixed.at_bound and "c_0" not in fixed.poorly_determined
+
+
+def test_a_parameter_without_effect_has_an_infinite_standard_error_and_is_flagged(tmp_path):
+    # the only fit record is at 0 A: the current laws' slopes c_1 and alpha_1 multiply
+    # i = 0, so their Jacobian columns are exactly zero and the records say nothing of
+    # them (the pseudo-inverse of JᵀJ used to report a standard error of 0 for both)
+    result = fit_records(load_study(_study(tmp_path)), **QUIET)
+    assert math.isinf(result.standard_errors["c_1"])
+    assert math.isinf(result.standard_errors["alpha_1"])
+    assert {"c_1", "alpha_1"} <= set(result.poorly_determined)
+    assert math.isfinite(result.standard_errors["c_0"]) and result.standard_errors["c_0"] > 0
+    js = result.to_json()
+    assert js["standard_errors"]["c_1"] is None or math.isinf(js["standard_errors"]["c_1"])
+    assert "c_1" in js["poorly_determined"]
+    # an independent case: one column of zeros and two equal columns
+    jac = np.column_stack([np.ones(50), np.zeros(50), np.arange(50.0), np.arange(50.0)])
+    assert undetermined(jac).tolist() == [False, True, True, True]
+    assert not undetermined(np.column_stack([np.ones(50), np.arange(50.0)])).any()
 
 
 def test_x0_and_its_default_bound_are_in_the_bounds_report(tmp_path):

@@ -76,6 +76,31 @@ def test_an_interrupted_run_says_what_it_kept(tmp_path, monkeypatch, capsys):
     assert kept["status"] == "Solve_Succeeded" and set(kept["parameters"]) >= {"c_0", "beta"}
 
 
+def test_a_reused_folder_never_shows_an_earlier_summary_beside_a_new_checkpoint(
+    tmp_path, monkeypatch, capsys
+):
+    study, out = _study(tmp_path), tmp_path / "out"
+    assert main(["identify", str(study), "--out", str(out)]) == 0
+    earlier = json.loads((out / "summary.json").read_text())
+    write = IdentificationResult.write
+
+    def killed(self, out_dir):  # the second run is interrupted after its checkpoint
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(IdentificationResult, "write", killed)
+    assert main(["identify", str(study), "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert "an earlier fit's results in" in err
+    assert not (out / "summary.json").exists()  # only this run's checkpoint is left
+    assert (out / CHECKPOINT).exists()
+    (moved,) = out.glob("earlier-*")
+    assert json.loads((moved / "summary.json").read_text()) == earlier  # nothing lost
+    assert {p.name for p in moved.iterdir()} >= {"summary.json", "report.md", CHECKPOINT}
+    monkeypatch.setattr(IdentificationResult, "write", write)
+    assert main(["identify", str(study), "--out", str(out)]) == 0
+    assert len(list(out.glob("earlier-*"))) == 2  # the killed run's checkpoint kept too
+
+
 def test_an_interruption_before_ipopt_ends_keeps_nothing(tmp_path, monkeypatch, capsys):
     study, out = _study(tmp_path), tmp_path / "out"
 

@@ -25,6 +25,7 @@ from typing import Any
 from workbench.identify import apparent_mass, force_map, model_choice
 from workbench.identify import records as _records
 from workbench.identify.records import IdentificationResult, load_installed_fit
+from workbench.identify.records.result import RESULT_FILES, set_aside_earlier_results
 from workbench.outputs import write_text
 from workbench.tomlfile import read_toml
 
@@ -89,6 +90,9 @@ def identify_study(
 
         def keep(fit: dict[str, Any]) -> None:  # the fit, the moment Ipopt ends
             out_dir.mkdir(parents=True, exist_ok=True)
+            earlier = set_aside_earlier_results(out_dir, (*RESULT_FILES, CHECKPOINT))
+            if earlier is not None:
+                say(f"an earlier fit's results in {out_dir} moved to {earlier}")
             write_text(kept, json.dumps(fit, indent=2, allow_nan=True) + "\n")
             say(f"kept the fitted parameters in {kept} (standard errors, figures follow)")
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 import os
 import platform
 import time
@@ -55,6 +56,10 @@ from workbench.identify.records.study import (
 )
 
 # -- the fit ---------------------------------------------------------------------------------
+#: Relative eigenvalue of JᵀJ below which a direction of the parameters is not determined by
+#: the records (:func:`undetermined`): some 1e4 times round-off of JᵀJ in double precision.
+UNDETERMINED_RTOL = 1e-12
+
 #: the package's logger, as before the module became a package
 log = logging.getLogger(__package__)
 
@@ -347,18 +352,49 @@ def _standard_errors(
     say: Callable[[str], None],
 ) -> dict[str, float | None]:
     """Standard errors (SI) from the Gauss–Newton covariance with one residual variance
-    per record; None for fixed parameters (all None when r or J is not finite)."""
+    per record; None for fixed parameters (all None when r or J is not finite); infinite
+    for a parameter the records do not determine (:func:`undetermined`)."""
     r, jac = problem.cache.residuals(theta)
     names = setup.names
     se: dict[str, float | None] = {n: None for n in names}
     if np.all(np.isfinite(r)) and np.all(np.isfinite(jac)):
         cov = gauss_newton_covariance(r, jac, [int(m.sum()) for m in fit_masks])
         se_theta = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        flat = undetermined(jac)
+        se_theta[flat] = math.inf
+        if np.any(flat):
+            said = ", ".join(names[setup.free[k]] for k in np.nonzero(flat)[0])
+            say(f"not determined by the fit records (no effect on their force): {said}")
         for k, idx in enumerate(setup.free):
             se[names[idx]] = float(se_theta[k] * setup.scale[k])
     else:
         say("no standard errors: the residuals or their Jacobian are not finite")
     return se
+
+
+def undetermined(jacobian: np.ndarray, rtol: float = UNDETERMINED_RTOL) -> np.ndarray:
+    """Which parameters the residuals do not determine: those with a share of a direction
+    in which the Gauss–Newton Hessian JᵀJ is singular (an eigenvalue at most ``rtol``
+    times the largest). Their covariance is infinite along it — the pseudo-inverse would
+    report it as zero — so their standard error is infinite (e.g. a current law's slope
+    fitted to records at 0 A only, or two parameters whose effects cancel).
+
+    Parameters
+    ----------
+    jacobian
+        ∂r/∂θ (m × p) at the optimum, θ the scaled free parameters.
+    rtol
+        Relative size of an eigenvalue of JᵀJ below which its direction carries no
+        information.
+
+    Returns
+    -------
+    numpy.ndarray
+        Boolean mask over the p parameters.
+    """
+    w, vecs = np.linalg.eigh(jacobian.T @ jacobian)
+    null = vecs[:, w <= rtol * max(float(w.max(initial=0.0)), 0.0)]
+    return np.any(np.abs(null) > 1e-6, axis=1)
 
 
 def _reference_forces(

@@ -11,6 +11,7 @@ from typing import Any
 from workbench.actuators.base import ControlElement
 from workbench.errors import InputError
 from workbench.identify.records.result import (
+    FLAG_RULES,
     IdentificationResult,
 )
 from workbench.identify.records.study import (
@@ -47,8 +48,10 @@ def install_fit(
     -------
     Path
         ``<actuators>/<study stem>.json`` with model, model options, parameters (SI),
-        units, standard errors, provenance (:func:`workbench.provenance.provenance`: study,
-        data files, date, Ipopt status) and mean NRMSE.
+        units, standard errors, the free parameters' bounds, the flags (``fit_status``,
+        ``at_bound``, ``poorly_determined`` and their ``flag_rules``), provenance
+        (:func:`workbench.provenance.provenance`: study, data files, date, Ipopt status)
+        and mean NRMSE.
     """
     folder = Path(data_dir)
     if folder.name != "actuators":
@@ -62,6 +65,11 @@ def install_fit(
         "units": result.units,
         "standard_errors": result.standard_errors,
         "fixed": list(result.fixed),
+        "bounds": result.bounds,
+        "fit_status": result.fit_status,
+        "at_bound": result.at_bound,
+        "poorly_determined": result.poorly_determined,
+        "flag_rules": FLAG_RULES,
         "provenance": provenance(
             Path(result.study_path).name,
             [file_of(r.file) for r in result.records],

@@ -8,6 +8,7 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -417,6 +418,54 @@ class IdentificationResult:
             _plot_frequency_response(self.frequency_response, out / "frequency_response.png")
         write_text(out / "report.md", _report(self))
         return out
+
+
+#: The files :meth:`IdentificationResult.write` writes into its folder.
+RESULT_FILES = (
+    "summary.json",
+    "records.csv",
+    "parameters.csv",
+    "force_loops.png",
+    "frequency_response.png",
+    "report.md",
+)
+
+
+def set_aside_earlier_results(
+    out_dir: str | os.PathLike[str], names: Sequence[str] = RESULT_FILES
+) -> Path | None:
+    """Move the result files of an earlier fit (``names``) out of ``out_dir``
+    into ``out_dir/earlier-<UTC time of its summary.json>/``, so that a folder reused by a
+    run that stops after its checkpoint never shows another run's summary beside it.
+    Nothing is deleted.
+
+    Parameters
+    ----------
+    out_dir
+        The output folder of a record fit.
+    names
+        The file names of a fit's results (default :data:`RESULT_FILES`).
+
+    Returns
+    -------
+    Path or None
+        The folder the earlier files went to, or None when there were none.
+    """
+    out = Path(out_dir)
+    found = [out / name for name in names if (out / name).is_file()]
+    if not found:
+        return None
+    stamp_of = out / "summary.json" if (out / "summary.json").is_file() else found[0]
+    stamp = datetime.fromtimestamp(stamp_of.stat().st_mtime, UTC)
+    target = out / f"earlier-{stamp:%Y%m%dT%H%M%SZ}"
+    k = 1
+    while target.exists():
+        k += 1
+        target = out / f"earlier-{stamp:%Y%m%dT%H%M%SZ}-{k}"
+    target.mkdir()
+    for path in found:
+        path.rename(target / path.name)
+    return target
 
 
 #: Most samples of one record drawn in a figure; longer records are drawn decimated, so

@@ -208,6 +208,43 @@ class _GaussNewtonCache(ca.Callback):
         )
 
 
+class _Objective(ca.Callback):
+    """½ ‖r(θ)‖², evaluated numerically by the plain residual function: the NLP's f as one
+    opaque node, so that Ipopt's setup does not propagate sparsity through the whole
+    simulation (its gradient and Hessian come from :class:`_GaussNewtonCache`)."""
+
+    def __init__(self, residual: ca.Function, gradient: ca.Function, n: int) -> None:
+        ca.Callback.__init__(self)
+        self.residual = residual
+        self.gradient = gradient
+        self.n = n
+        self.construct("objective", {})
+
+    def has_jacobian(self) -> bool:
+        return True
+
+    def get_jacobian(self, name: str, inames: Any, onames: Any, opts: Any) -> ca.Function:
+        theta = ca.MX.sym("theta", self.n)
+        out = ca.MX.sym("f", 1, 1)
+        return ca.Function(name, [theta, out], [self.gradient(theta).T], inames, onames)
+
+    def get_n_in(self) -> int:
+        return 1
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.n, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(1, 1)
+
+    def eval(self, arg: Sequence[Any]) -> list[Any]:
+        r = np.array(self.residual(arg[0])).ravel()
+        return [ca.DM(0.5 * float(r @ r))]
+
+
 class FitProblem:
     """The least-squares NLP of a study: residuals, constraints, Ipopt solver.
 
@@ -272,7 +309,9 @@ class FitProblem:
             ["x", "p", "lam_f", "lam_g"],
             ["triu_hess_gamma_x_x"],
         )
-        self.f = 0.5 * ca.sumsqr(self.residual(theta))
+        grad_only = ca.Function("gradient", [theta], [grad])
+        self._objective = _Objective(self.residual, grad_only, nth)
+        self.f = self._objective(theta)
 
     @staticmethod
     def _residuals(

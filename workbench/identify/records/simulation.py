@@ -105,10 +105,10 @@ def _lag_floor(
 
 _BLOCK = 16  # RK4 steps per mapaccum iteration
 
-#: Least number of RK4 steps (over all chains) for which the simulation of a driven fit is
-#: compiled to C (when a compiler is on the PATH): below it CasADi's virtual machine is
-#: done before the compiler would be (compiling takes some 10–20 s, a step with its
-#: sensitivities some 10 µs in the virtual machine).
+#: Least number of RK4 steps (over all chains) for which the simulation of a fit (its
+#: residual and Jacobian) is compiled to C (when a compiler is on the PATH): below it
+#: CasADi's virtual machine is done before the compiler would be (compiling takes some
+#: 5–10 s, a step with its sensitivities some 10 µs in the virtual machine).
 COMPILE_STEPS = 200_000
 
 #: RK4 steps per block of a chain with sensitivities (a block is one compiled function:
@@ -248,7 +248,10 @@ class _Features:
         nchain, length, place, w_all, rv_all, rc_all = _chains(
             records, cols, rv, rc, threads, nv, nc, nw
         )
-        opts = JIT_OPTIONS if have_compiler() and nchain * length >= COMPILE_STEPS else {}
+        # compiled for a fit (its residual and Jacobian are evaluated many times), not
+        # for a one-off simulation, which the virtual machine finishes before the compiler
+        big = jacobian and nchain * length >= COMPILE_STEPS
+        opts = JIT_OPTIONS if big and have_compiler() else {}
         sizes = (ns, nv, nc, nw)
         if driven and nc == 0:
             # one ρ for every record (a driven form's is the parameter vector): carried
@@ -387,12 +390,34 @@ def _chain_map(
             ca.reshape(ca.mtimes(dphi, grow), 2, nb * nv),  # (2·nb) × nv → 2 × nb·nv
         ]
     block = ca.Function("sens_block" if sens else "block", [sa, wb, rvb, rcb], outs, opts)
-    chain = block.mapaccum(length // nb)
+    chain = _accumulate(block, length // nb)
     ws = ca.MX.sym("W", nw, length)
     rvs = ca.MX.sym("RV", nv, length)
     rcs = ca.MX.sym("RC", nc, length)
     res = chain(ca.DM.zeros(ns + ne), ws, rvs, rcs)
     return ca.Function("chain", [ws, rvs, rcs], res[1:]).map(nchain, "thread", nchain)
+
+
+#: Blocks per inner ``mapaccum`` of a long chain (:func:`_accumulate`).
+_INNER = 64
+
+
+def _accumulate(block: ca.Function, n: int) -> ca.Function:
+    """``block`` accumulated over ``n`` iterations (its first input and output the state),
+    returning the state after each iteration and the other outputs side by side.
+
+    CasADi builds a ``mapaccum`` of n iterations in time proportional to n (1.6 s for
+    30 000), so a long chain is a ``mapaccum`` of ``mapaccum``s of :data:`_INNER`
+    iterations each (n a multiple of it), the inner one reduced to its last state.
+    """
+    if n <= 4 * _INNER:
+        return block.mapaccum(n)
+    inner = block.mapaccum(_INNER)
+    args = [ca.MX.sym(f"a{k}", inner.sparsity_in(k)) for k in range(inner.n_in())]
+    args[0] = ca.MX.sym("s", block.sparsity_in(0))
+    outs = inner(*args)
+    last = ca.Function("inner", args, [outs[0][:, -1], *outs[1:]])
+    return last.mapaccum(n // _INNER)
 
 
 def _carried_map(
@@ -422,7 +447,7 @@ def _carried_map(
         dphi = ca.mtimes(ca.jacobian(ca.vec(phis), xs), grow)  # (2·nb) × nv
         outs.append(ca.reshape(dphi, 2, nb * nv))
     block = ca.Function("carried_block", [sa, wb], outs, opts)
-    chain = block.mapaccum(length // nb)
+    chain = _accumulate(block, length // nb)
     ws = ca.MX.sym("W", nw, length)
     r0 = ca.MX.sym("r0", nv)
     res = chain(ca.vertcat(ca.DM.zeros(ns), r0, ca.DM.zeros(ne)), ws)
@@ -482,7 +507,9 @@ def _chains(
         c = int(np.argmin(load))
         chains[c].append(j)
         load[c] += cols[j].shape[1]
-    length = _BLOCK * math.ceil(max(load) / _BLOCK)
+    # a multiple of the blocks of a chain's nested mapaccum (_accumulate)
+    quantum = _SENS_BLOCK * _INNER if max(load) > 4 * _INNER * _SENS_BLOCK else _BLOCK
+    length = quantum * math.ceil(max(load) / quantum)
     w_all, rv_all, rc_all = [], [], []
     place: dict[int, tuple[int, int]] = {}
     for c, members in enumerate(chains):

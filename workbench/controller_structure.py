@@ -275,7 +275,8 @@ class ControllerStructure:
             ``(F_a, z_next)``: F_a = Σ k_s y_s (eq. 4.14 for the default pair), with a
             filtered signal's y_s = C z_j, z_j = A_d z_{j−1} + B_d y_j.
         """
-        mats = dict(zip((s for s, _ in self.filters), self.filter_matrices(theta, period)))
+        filtered = [s for s, _ in self.filters]
+        mats = dict(zip(filtered, self.filter_matrices(theta, period), strict=True))
         fa = 0
         parts = []
         at = 0
@@ -343,4 +344,5 @@ def parse_controller(sec: Section) -> ControllerStructure:
     try:
         return ControllerStructure(tuple(signals), tuple(filters))
     except InputError as err:
-        raise InputError(f"[{sec.where}] {err}", None if sec.source is None else str(sec.source))
+        source = None if sec.source is None else str(sec.source)
+        raise InputError(f"[{sec.where}] {err}", source) from None

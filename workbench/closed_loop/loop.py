@@ -11,11 +11,13 @@ import casadi as ca
 import numpy as np
 
 from workbench.actuators.base import force_on_mass
-from workbench.closed_loop.integration import JIT_OPTIONS, EndStops, have_compiler, rk4_step
+from workbench.closed_loop.integration import JIT_OPTIONS, EndStops, have_compiler
 from workbench.closed_loop.sensitivity import sensitivity_simulator
 from workbench.closed_loop.simulation import Simulation
+from workbench.closed_loop.step import build_step, controller_function, early_slot
 from workbench.closed_loop.substeps import body_rates, rate_at_input_limits, too_many_substeps
 from workbench.controller import ControlStrategy, PrimaryController, VelocitySensor
+from workbench.controller_structure import ControllerStructure
 from workbench.errors import InputError
 from workbench.limits import MAX_SUBSTEPS
 from workbench.plant import MATRICES, Plant, SymbolicPlant
@@ -98,6 +100,7 @@ class ClosedLoop:
         compiled: bool | None = None,
         parametric: SymbolicPlant | None = None,
         timing: LoopTiming | None = None,
+        controller: ControllerStructure | None = None,
     ) -> None:
         if not (math.isfinite(fs) and fs > 0):
             raise InputError(f"sample rate {fs} Hz must be positive")
@@ -119,6 +122,15 @@ class ClosedLoop:
                 f"loop timing for {self.timing.fs:g} Hz, the loop runs at {self.fs:g} Hz"
             )
         self.controller = PrimaryController()
+        #: The signals the controller feeds back and their filters (default eq. 4.14).
+        self.structure = controller if controller is not None else ControllerStructure()
+        if self.structure.uses("seat_acceleration") and strategy is not None:
+            if early_slot(*self.timing.plant_delay) == 0:
+                raise InputError(
+                    f"{system}: the controller feeds back seat_acceleration with no loop delay: "
+                    "the command would set the acceleration it reads (an algebraic loop); "
+                    "give [loop] delay > 0 s"
+                )
         self.filter = discretize(weighting, self.fs)
         self.compiled = have_compiler() if compiled is None else bool(compiled)
         self.substeps = substeps if substeps is not None else self.default_substeps()
@@ -146,7 +158,7 @@ class ClosedLoop:
     def _step(self) -> ca.Function:
         """The nominal step (built on first use: constructing a loop stays cheap)."""
         if False not in self._built:
-            self._built[False] = self._build_step()
+            self._built[False] = build_step(self)
         return self._built[False]
 
     @property
@@ -155,7 +167,7 @@ class ClosedLoop:
         if self.parametric is None:
             return None
         if True not in self._built:
-            self._built[True] = self._build_step(parametric=True)
+            self._built[True] = build_step(self, parametric=True)
         return self._built[True]
 
     def _too_many_substeps(self, stated: bool) -> str:
@@ -205,13 +217,24 @@ class ClosedLoop:
         return self.n_inputs * self.buffer_length
 
     @property
+    def n_controller(self) -> int:
+        """The controller's own states (its signals' filters; 0 for the passive seat)."""
+        return 0 if self.element is None else self.structure.n_states
+
+    @property
+    def n_gains(self) -> int:
+        """Length of the controller's parameter vector k (2 for eq. 4.14)."""
+        return self.structure.n_parameters
+
+    @property
     def n_feedback(self) -> int:
-        """States that feed back: continuous and the command buffer (not the filter)."""
-        return self.n_continuous + self.n_buffer
+        """States that feed back: continuous, the command buffer and the controller's
+        filters (not the weighting filter)."""
+        return self.n_continuous + self.n_buffer + self.n_controller
 
     @property
     def n_state(self) -> int:
-        """Size of the whole step state (continuous, buffer and weighting filter)."""
+        """Size of the whole step state (continuous, buffer, controller, weighting filter)."""
         return self.n_feedback + self.filter.A.shape[0]
 
     @property
@@ -227,6 +250,8 @@ class ClosedLoop:
     def input_rows(self) -> tuple[str, ...]:
         """Rows of the per-sample input ``W`` of the step and the simulators."""
         rows = ["qs", "qs_dot"]
+        if self.element is not None and self.structure.uses("base_acceleration"):
+            rows.append("qs_ddot")
         if self._phased:
             rows.append("controller_sample")
         return tuple(rows + [f"noise_{c}" for c in self.noise_channels])
@@ -250,6 +275,7 @@ class ClosedLoop:
         qs_dot: np.ndarray,
         noise: bool = True,
         noise_samples: int | None = None,
+        qs_ddot: np.ndarray | None = None,
     ) -> np.ndarray:
         """The per-sample input of the simulators for a record (:attr:`input_rows`).
 
@@ -261,6 +287,9 @@ class ClosedLoop:
             Include the sensors' seeded noise (``False``: zero noise rows).
         noise_samples
             Noise on the first this many samples only (zero after), or ``None``: all.
+        qs_ddot
+            Base acceleration (m/s², n samples): needed (and only read) when the
+            controller feeds back ``base_acceleration``.
 
         Returns
         -------
@@ -272,6 +301,11 @@ class ClosedLoop:
         qs_dot = np.asarray(qs_dot, dtype=float).ravel()
         n = qs.size
         rows = [np.append(qs, qs[-1]), np.append(qs_dot, qs_dot[-1])]
+        if "qs_ddot" in self.input_rows:
+            if qs_ddot is None:
+                raise InputError("the controller feeds back base_acceleration: give qs_ddot")
+            a = np.asarray(qs_ddot, dtype=float).ravel()
+            rows.append(np.append(a, a[-1]))
         if self._phased:
             rows.append(self.timing.phases(n + 1))
         if self.noise_channels:
@@ -400,77 +434,16 @@ class ClosedLoop:
         dxi = self.sensors.dynamics(xi, x[0] - w[0], dx[1], noise)
         return ca.vertcat(dx, ds, dxi)
 
-    def _build_step(self, parametric: bool = False) -> ca.Function:
-        p = ca.SX.sym("p", self.n_parameters) if parametric else None
-        M = self._matrices(p)
-        nc, nb, nw = self.n_continuous, self.n_buffer, len(self.input_rows)
-        st = ca.SX.sym("state", self.n_state)
-        xc, buf, xf = st[:nc], st[nc : nc + nb], st[nc + nb :]
-        w0 = ca.SX.sym("w0", nw)
-        w1 = ca.SX.sym("w1", nw)
-        k = ca.SX.sym("k", 2)
-        x, s, xi = self._split(xc)
-        b0, b1 = w0[:2], w1[:2]  # the base motion, interpolated within the sample
-        noise = w0[nw - len(self.noise_channels) :] if self.noise_channels else ca.SX.zeros(0)
-        d, v = x[0] - b0[0], x[1] - b0[1]
-        nu, L = self.n_inputs, self.buffer_length
-        m, frac = self.timing.plant_delay
-        f = frac / self.h  # fraction of the sample before the delayed command arrives
-        if self.strategy is not None:
-            d_meas, v_meas = self.sensors.output(xi, d, x[1], noise)
-            fa_des = self.controller.force(ca.vertcat(d_meas, v_meas), k)  # eq. (4.14)
-            u_new = self.strategy.command(fa_des, s, d_meas, v)
-            held = [buf[j * nu : (j + 1) * nu] for j in range(L)]  # h_{i-1}, …, h_{i-L}
-            h_now = ca.if_else(w0[2] > 0.5, u_new, held[0]) if self._phased else u_new
-            seq = [h_now, *held]  # seq[j] = h_{i-j}
-            u_late = seq[m]  # acts on [δ, T]
-            u_early = seq[m + 1] if frac > 0 else u_late  # acts on [0, δ]
-            buf_next = ca.vertcat(*seq[:L]) if L else ca.SX.zeros(0)
-            measured = ca.vertcat(d_meas, v_meas)
-        else:
-            fa_des = ca.SX(0)
-            h_now = u_late = u_early = ca.SX.zeros(0, 1)
-            buf_next = ca.SX.zeros(0)
-            measured = ca.SX.zeros(0, 1)
-        fa, _ = self._forces(xc, b0, u_early)
-        acc = (M["C1"][0, :] @ x + M["D1s"][0, :] @ b0 + M["D1a"][0, :] @ fa)[0]  # (4.7)
-        Fd = self.filter
-        aw = (ca.DM(Fd.C) @ xf + ca.DM(Fd.D) * acc)[0]
-        xf_next = ca.DM(Fd.A) @ xf + ca.DM(Fd.B) * acc
-
-        def rhs(u: ca.SX):
-            return lambda z, w: self._rhs(z, w, u, M, noise)
-
-        if frac > 0:
-            n1 = max(1, math.ceil(self.substeps * f - 1e-9))
-            n2 = max(1, math.ceil(self.substeps * (1 - f) - 1e-9))
-            bf = (1 - f) * b0 + f * b1
-            mid = rk4_step(rhs(u_early), xc, b0, bf, frac, n1)
-            xc_next = rk4_step(rhs(u_late), mid, bf, b1, self.h - frac, n2)
-        else:
-            xc_next = rk4_step(rhs(u_late), xc, b0, b1, self.h, self.substeps)
-        out = ca.vertcat(acc, d, x[1], fa, aw, fa_des, h_now, measured)
-        ins, names = [st, w0, w1, k], ["state", "w0", "w1", "k"]
-        if parametric:
-            ins, names = [*ins, p], [*names, "p"]
-        return ca.Function(
-            "closed_loop_pstep" if parametric else "closed_loop_step",
-            ins,
-            [ca.vertcat(xc_next, buf_next, xf_next), out],
-            names,
-            ["next", "out"],
-        )
-
     def command_function(self) -> ca.Function:
         """The controller's command at a sampling instant: ``(xc, k) -> u`` (base at rest).
 
         ``xc`` the continuous state (body, element, sensor chain), k the gains; the
         element input the strategy sends (inverse model, rule, saturation) from the
-        sensor chain's outputs, with the base motion and the noise zero. The
-        linearisation of the loop (:mod:`workbench.stability`) differentiates it.
+        sensor chain's outputs, with the base motion and the noise zero. For a structure
+        with filters or the seat's acceleration see :meth:`controller_function`.
         """
         xc = ca.SX.sym("xc", self.n_continuous)
-        k = ca.SX.sym("k", 2)
+        k = ca.SX.sym("k", self.n_gains)
         if self.strategy is None:
             return ca.Function("command", [xc, k], [ca.SX.zeros(0, 1)])
         x, s, xi = self._split(xc)
@@ -478,6 +451,11 @@ class ClosedLoop:
         d_meas, v_meas = self.sensors.output(xi, x[0], x[1], noise)
         fa_des = self.controller.force(ca.vertcat(d_meas, v_meas), k)
         return ca.Function("command", [xc, k], [self.strategy.command(fa_des, s, d_meas, x[1])])
+
+    def controller_function(self) -> ca.Function:
+        """The controller at an instant, ``(xc, z, u_acting, k) -> (u, z_next)``
+        (:func:`workbench.closed_loop.step.controller_function`)."""
+        return controller_function(self)
 
     def rhs_function(self, parametric: bool = False) -> ca.Function:
         """The continuous dynamics at rest of the base: ``(xc, u[, p]) -> d xc / dt``.
@@ -519,6 +497,7 @@ class ClosedLoop:
             "compiled": self.compiled,
             "parametric": self.parametric,
             "timing": self.timing,
+            "controller": self.structure,
         }
 
     def with_parametric(self, parametric: SymbolicPlant, substeps: int | None = None) -> ClosedLoop:
@@ -582,7 +561,7 @@ class ClosedLoop:
             acc = self.parametric_step().mapaccum("closed_loop_p", n_samples, [0], [0])
             x = ca.MX.sym("state", self.n_state)
             W = ca.MX.sym("W", len(self.input_rows), n_samples + 1)
-            k = ca.MX.sym("k", 2)
+            k = ca.MX.sym("k", self.n_gains)
             p = ca.MX.sym("p", self.n_parameters)
             reps = [ca.repmat(v, 1, n_samples) for v in (k, p)]
             xn, out = acc(x, W[:, :n_samples], W[:, 1:], *reps)
@@ -646,7 +625,7 @@ class ClosedLoop:
                 psim = parent.parametric_simulator(n_samples)
                 x = ca.MX.sym("state", self.n_state)
                 W = ca.MX.sym("W", len(self.input_rows), n_samples + 1)
-                k = ca.MX.sym("k", 2)
+                k = ca.MX.sym("k", self.n_gains)
                 xn, out = psim(x, W, k, ca.DM(p))
                 self._sims[n_samples] = ca.Function(
                     "closed_loop_sim", [x, W, k], [xn, out], ["state", "W", "k"], ["next", "out"]
@@ -656,7 +635,7 @@ class ClosedLoop:
             acc = self._step.mapaccum("closed_loop", n_samples, [0], [0])
             x = ca.MX.sym("state", self.n_state)
             W = ca.MX.sym("W", len(self.input_rows), n_samples + 1)
-            k = ca.MX.sym("k", 2)
+            k = ca.MX.sym("k", self.n_gains)
             xn, out = acc(x, W[:, :n_samples], W[:, 1:], ca.repmat(k, 1, n_samples))
             opts = JIT_OPTIONS if self.compiled else {}
             self._sims[n_samples] = ca.Function(
@@ -710,6 +689,7 @@ class ClosedLoop:
                 n_samples=n_samples,
                 wrt=wrt,
                 gains=gains,
+                n_gains=self.n_gains,
             )
         return cache[key]
 
@@ -721,7 +701,7 @@ class ClosedLoop:
         base_acc: np.ndarray,
         transient: float = 0.0,
         travel_limit: float | None = None,
-        gains: tuple[float, float] = (0.0, 0.0),
+        gains: tuple[float, ...] = (0.0, 0.0),
         noise: bool = True,
         x0: np.ndarray | None = None,
         noise_samples: int | None = None,
@@ -738,7 +718,8 @@ class ClosedLoop:
         travel_limit
             Travel limit to report contacts against, m (default: the end stops' limit).
         gains
-            (k1, k2) of the primary controller, N/m and N s/m (ignored when passive).
+            (k1, k2) of the primary controller, N/m and N s/m (ignored when passive); for
+            another structure its parameters (:attr:`structure`'s ``parameter_names``).
         noise
             Include the sensors' noise (``False``: noise-free sensors).
         x0
@@ -754,7 +735,7 @@ class ClosedLoop:
             raise InputError(
                 f"transient {transient} s must be within the record of {n / self.fs:.3g} s"
             )
-        W = self.drive(qs, qs_dot, noise=noise, noise_samples=noise_samples)
+        W = self.drive(qs, qs_dot, noise=noise, noise_samples=noise_samples, qs_ddot=base_acc)
         start = self.initial_state() if x0 is None else np.asarray(x0, dtype=float)
         _, out = self.simulator(n)(start, W, np.asarray(gains, dtype=float))
         out = out.full()

@@ -21,6 +21,7 @@ def sensitivity_simulator(
     n_samples: int,
     wrt: tuple[int, ...] = (),
     gains: bool = True,
+    n_gains: int = 2,
 ) -> ca.Function:
     """A record's simulation with forward sensitivities, ``sens(x0, W, k[, p]) -> out``.
 
@@ -41,7 +42,9 @@ def sensitivity_simulator(
     wrt
         Indices of p whose sensitivities follow those of the gains.
     gains
-        Include the sensitivities to the gains (k1, k2).
+        Include the sensitivities to the gains (k1, k2; every controller parameter).
+    n_gains
+        Length of the controller's parameter vector k (2 for eq. 4.14).
 
     Returns
     -------
@@ -51,12 +54,12 @@ def sensitivity_simulator(
         callers compose it with their reductions and compile the whole.
     """
     parametric = n_parameters > 0
-    ncol = (2 if gains else 0) + len(wrt)
+    ncol = (n_gains if gains else 0) + len(wrt)
     x = ca.SX.sym("state", n_state)
     S = ca.SX.sym("S", n_state, ncol)
     w0 = ca.SX.sym("w0", n_inputs)
     w1 = ca.SX.sym("w1", n_inputs)
-    k = ca.SX.sym("k", 2)
+    k = ca.SX.sym("k", n_gains)
     p = [ca.SX.sym("p", n_parameters)] if parametric else []
     xn, out = step(x, w0, w1, k, *p)
     sel = ca.vertcat(out[1], out[4])  # deflection, weighted seat acceleration
@@ -72,7 +75,7 @@ def sensitivity_simulator(
     acc = sens_step.mapaccum("sens", n_samples, [0], [0])
     X = ca.MX.sym("state", n_state * (1 + ncol))
     W = ca.MX.sym("W", n_inputs, n_samples + 1)
-    kk = ca.MX.sym("k", 2)
+    kk = ca.MX.sym("k", n_gains)
     pp = [ca.MX.sym("p", n_parameters)] if parametric else []
     reps = [ca.repmat(v, 1, n_samples) for v in (kk, *pp)]
     _, rows = acc(X, W[:, :n_samples], W[:, 1:], *reps)

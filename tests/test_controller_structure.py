@@ -1,0 +1,234 @@
+"""Controller structures (issue 18 item 1): signals, filters, their parameters and bounds.
+
+Every structure is checked against an independent simulation written here in NumPy: a
+1-DOF seat (mass on c_s, d_s to the base) with the ideal actuator's first-order force
+lag, discretised exactly (one matrix exponential of the plant, the held command and the
+base motion interpolated linearly within the sample, as the loop interpolates it), the
+controller sampled at its rate with one controller period of delay, each filter the
+zero-order-hold discretisation at the controller's period (scipy.linalg.expm), its
+state read after the update. The workbench integrates by RK4 with enough substeps that
+its error lies below 1e-9.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from workbench.actuators.ideal import IdealActuator
+from workbench.closed_loop import ClosedLoop
+from workbench.controller import ControlStrategy, VelocitySensor
+from workbench.controller_structure import ControllerStructure
+from workbench.errors import InputError
+from workbench.plant import Plant
+from workbench.timing import LoopTiming
+
+M, CS, DS = 80.0, 15000.0, 500.0  # kg, N/m, N s/m
+FC = 10.0  # Hz, the actuator's force lag
+FS = 500.0  # Hz
+N = 1000
+
+
+def one_dof() -> Plant:
+    """The 1-DOF seat as the loop's LFT plant (x = [q1, q̇1])."""
+    A = np.array([[0.0, 1.0], [-CS / M, -DS / M]])
+    Bs = np.array([[0.0, 0.0], [CS / M, DS / M]])
+    Ba = np.array([[0.0], [1.0 / M]])
+    C1 = np.array([[-CS / M, -DS / M]])
+    D1s = np.array([[CS / M, DS / M]])
+    D1a = np.array([[1.0 / M]])
+    C2 = np.eye(2)
+    D2s = np.array([[-1.0, 0.0], [0.0, 0.0]])
+    D2a = np.zeros((2, 1))
+    return Plant(A, Bs, Ba, C1, D1s, D1a, C2, D2s, D2a)
+
+
+def record(seed: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A smooth random base motion (m, m/s, m/s²), N samples."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(N) / FS
+    qs, qd, qa = np.zeros(N), np.zeros(N), np.zeros(N)
+    for f in (0.7, 1.9, 3.3, 6.1):
+        a, ph = rng.uniform(0.002, 0.006), rng.uniform(0, 2 * math.pi)
+        w = 2 * math.pi * f
+        qs += a * np.sin(w * t + ph)
+        qd += a * w * np.cos(w * t + ph)
+        qa -= a * w * w * np.sin(w * t + ph)
+    return qs, qd, qa
+
+
+def workbench_run(structure, theta, rate=FS):
+    loop = ClosedLoop(
+        one_dof(),
+        FS,
+        "Wd",
+        substeps=20,
+        strategy=ControlStrategy(IdealActuator({"f_c": FC}, max_force=1e6), np.array([FC])),
+        sensor=VelocitySensor("ideal"),
+        compiled=False,
+        timing=LoopTiming(FS, 1.0 / rate, rate),
+        controller=structure,
+    )
+    qs, qd, qa = record()
+    W = loop.drive(qs, qd, noise=False, qs_ddot=qa)
+    _, out = loop.simulator(N)(loop.initial_state(), W, np.asarray(theta, dtype=float))
+    rows = dict(zip(loop.output_names, np.array(out), strict=True))
+    return rows
+
+
+def zoh_filter(order: int, f: float, zeta: float, T: float):
+    """(Ad, Bd, C) of the low-pass by expm of [[A, B], [0, 0]] T."""
+    w = 2 * math.pi * f
+    if order == 1:
+        A, B, C = np.array([[-w]]), np.array([[w]]), np.array([[1.0]])
+    else:
+        A = np.array([[0.0, 1.0], [-w * w, -2 * zeta * w]])
+        B, C = np.array([[0.0], [w * w]]), np.array([[1.0, 0.0]])
+    n = A.shape[0]
+    blk = np.zeros((n + 1, n + 1))
+    blk[:n, :n], blk[:n, n:] = A * T, B * T
+    E = scipy.linalg.expm(blk)
+    return E[:n, :n], E[:n, n:], C
+
+
+def reference_run(signals, gains, filters=None, rate=FS):
+    """The independent simulation: rows seat_acc, deflection and the desired force."""
+    filters = filters or {}
+    h, d = 1.0 / FS, int(round(FS / rate))
+    wa = 2 * math.pi * FC
+    # Z = [q1, q̇1, F_mass, qs, q̇s, dqs, dq̇s, u]: the base linear within the sample, u held
+    Ac = np.zeros((8, 8))
+    Ac[0, 1] = 1.0
+    Ac[1, :3] = [-CS / M, -DS / M, 1.0 / M]
+    Ac[1, 3:5] = [CS / M, DS / M]
+    Ac[2, 2], Ac[2, 7] = -wa, wa
+    Ac[3, 5] = Ac[4, 6] = 1.0
+    E = scipy.linalg.expm(Ac * h)
+    qs, qd, qa = record()
+    mats = {s: zoh_filter(o, f, z, 1.0 / rate) for s, (o, f, z) in filters.items()}
+    zst = {s: np.zeros((m[0].shape[0], 1)) for s, m in mats.items()}
+    X = np.zeros(3)
+    held = []  # h_i, the controller's output held at plant sample i
+    acc, defl, fdes = np.zeros(N), np.zeros(N), np.full(N, np.nan)
+    u_now = 0.0
+    for i in range(N):
+        a = (-CS * (X[0] - qs[i]) - DS * (X[1] - qd[i]) + X[2]) / M
+        if i % d == 0:
+            y = {
+                "deflection": X[0] - qs[i],
+                "relative_velocity": X[1] - qd[i],
+                "seat_velocity": X[1],
+                "seat_acceleration": a,
+                "base_acceleration": qa[i],
+            }
+            f = 0.0
+            for s, k in zip(signals, gains, strict=True):
+                v = y[s]
+                if s in mats:
+                    Ad, Bd, C = mats[s]
+                    zst[s] = Ad @ zst[s] + Bd * v
+                    v = float((C @ zst[s])[0, 0])
+                f += k * v
+            u_now = f
+            fdes[i] = f
+        held.append(u_now)
+        u = held[i - d] if i - d >= 0 else 0.0  # one controller period of delay
+        acc[i], defl[i] = a, X[0] - qs[i]
+        j = min(i + 1, N - 1)
+        Z = np.concatenate([X, [qs[i], qd[i], (qs[j] - qs[i]) / h, (qd[j] - qd[i]) / h, u]])
+        X = (E @ Z)[:3]
+    return acc, defl, fdes
+
+
+CASES = [
+    (("deflection",), {}, [-5000.0]),
+    (("relative_velocity",), {}, [-800.0]),
+    (("seat_velocity",), {}, [-1000.0]),
+    (("seat_acceleration",), {}, [-20.0]),
+    (("base_acceleration",), {}, [30.0]),
+    (("deflection", "seat_velocity"), {"seat_velocity": (1, 8.0, None)}, [-4000.0, -900.0]),
+    (("deflection", "seat_velocity"), {"deflection": (2, 6.0, 0.4)}, [-4000.0, -900.0]),
+    (
+        ("seat_velocity", "seat_acceleration", "base_acceleration"),
+        {"seat_acceleration": (2, 15.0, 1.3), "base_acceleration": (1, 4.0, None)},
+        [-1000.0, -15.0, 20.0],
+    ),
+]
+
+
+def _theta(gains, filters):
+    theta = list(gains)
+    for _, (order, f, zeta) in filters.items():
+        theta.append(f)
+        if order == 2:
+            theta.append(zeta)
+    return theta
+
+
+def _compare(signals, filters, gains, rate):
+    structure = ControllerStructure(signals, tuple((s, o) for s, (o, _, _) in filters.items()))
+    rows = workbench_run(structure, _theta(gains, filters), rate)
+    acc, defl, fdes = reference_run(signals, gains, filters, rate)
+    scale = np.abs(acc).max()
+    assert scale > 0.1  # the record moves the seat
+    assert np.abs(rows["seat_acc"] - acc).max() <= 1e-9 * scale
+    assert np.abs(rows["deflection"] - defl).max() <= 1e-9 * np.abs(defl).max()
+    at = np.isfinite(fdes)
+    fd = rows["force_desired"][at]
+    assert np.abs(fd - fdes[at]).max() <= 1e-9 * np.abs(fdes[at]).max()
+
+
+@pytest.mark.parametrize("signals,filters,gains", CASES)
+def test_structure_matches_independent_simulation(signals, filters, gains):
+    _compare(signals, filters, gains, FS)
+
+
+def test_filter_states_held_between_controller_samples():
+    """The controller at half the plant rate: the filters update at its instants only."""
+    signals, filters = ("deflection", "seat_velocity"), {"seat_velocity": (2, 12.0, 0.7)}
+    _compare(signals, filters, [-4000.0, -900.0], FS / 2)
+
+
+def test_names_units_and_default_bounds():
+    default = ControllerStructure()
+    assert default.is_default and default.parameter_names == ("k1", "k2")
+    s = ControllerStructure(
+        ("deflection", "seat_acceleration"), (("seat_acceleration", 2), ("deflection", 1))
+    )
+    assert s.parameter_names == (
+        "k_deflection",
+        "k_seat_acceleration",
+        "f_deflection",
+        "f_seat_acceleration",
+        "zeta_seat_acceleration",
+    )
+    b = s.default_bounds((-3e5, 5e4), (-1e5, 1e4), 500.0)
+    assert b["k_deflection"] == (-3e5, 5e4)
+    assert b["f_deflection"] == (0.5, 125.0)
+    assert b["zeta_seat_acceleration"] == (0.2, 2.0)
+    assert s.units()["k_seat_acceleration"] == "N s2/m"
+
+
+def test_bad_structures_are_named():
+    with pytest.raises(InputError, match="unknown signal 'seat_jerk'"):
+        ControllerStructure(("deflection", "seat_jerk"))
+    with pytest.raises(InputError, match="'seat_velocity' is not fed back"):
+        ControllerStructure(("deflection",), (("seat_velocity", 1),))
+    with pytest.raises(InputError, match="order = 3"):
+        ControllerStructure(("deflection",), (("deflection", 3),))
+
+
+def test_seat_acceleration_needs_a_delay():
+    with pytest.raises(InputError, match="algebraic loop"):
+        ClosedLoop(
+            one_dof(),
+            FS,
+            "Wd",
+            strategy=ControlStrategy(IdealActuator({"f_c": FC}), np.array([FC])),
+            sensor=VelocitySensor("ideal"),
+            timing=LoopTiming(FS, 0.0),
+            controller=ControllerStructure(("seat_acceleration",)),
+        )

@@ -12,13 +12,19 @@ its error lies below 1e-9.
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.linalg
 
 from workbench.actuators.ideal import IdealActuator
+from workbench.cli import main
 from workbench.closed_loop import ClosedLoop
 from workbench.controller import ControlStrategy, VelocitySensor
 from workbench.controller_structure import ControllerStructure
@@ -232,3 +238,192 @@ def test_seat_acceleration_needs_a_delay():
             timing=LoopTiming(FS, 0.0),
             controller=ControllerStructure(("seat_acceleration",)),
         )
+
+
+# -- the design file and the command line ---------------------------------------------------
+REPO = Path(__file__).resolve().parents[1]
+AT1X = REPO / "designs" / "seat_x_AT1x.toml"
+
+
+def small_design(tmp_path, controller: str = "", name: str = "small.toml") -> Path:
+    """The AT1x design on a 12 s record, its [ideal] system with a ``controller`` table."""
+    text = AT1X.read_text().replace('"../data/', f'"{REPO}/data/')
+    text = text.replace("duration = 130.0", "duration = 12.0").replace(
+        "transient = 10.0", "transient = 2.0"
+    )
+    text = text.replace("[pareto]\n", "[pareto]\nspread_seeds = 1\n")
+    a, b = text.index("\n[semi-active]\n"), text.index("\n[active]\n")
+    text = text[:a] + text[b:]
+    path = tmp_path / name
+    path.write_text(text + controller)
+    return path
+
+
+def run_json(capsys, *args):
+    code = main(list(args))
+    out = capsys.readouterr().out
+    return code, (json.loads(out) if code == 0 else None)
+
+
+def test_a_reordered_pair_evaluates_as_the_default(tmp_path, capsys):
+    """k_seat_velocity q̇1 + k_deflection (q1 − qs) is eq. 4.14 with its terms swapped: the
+    same numbers (IEEE addition commutes), through --gains-file's named columns."""
+    default = small_design(tmp_path)
+    code, one = run_json(
+        capsys, "evaluate", str(default), "--system", "ideal", "--gains=-3000,-1500", "--json"
+    )
+    assert code == 0 and one["parameters"] == {"k1": -3000.0, "k2": -1500.0}
+    swapped = small_design(
+        tmp_path, '\n[ideal.controller]\nsignals = ["seat_velocity", "deflection"]\n', "sw.toml"
+    )
+    gains = tmp_path / "g.csv"
+    gains.write_text("k_deflection,k_seat_velocity\n-3000,-1500\n")
+    code, many = run_json(
+        capsys, "evaluate", str(swapped), "--system", "ideal", "--gains-file", str(gains), "--json"
+    )
+    assert code == 0
+    r = many["results"][0]
+    assert r["parameters"] == {"k_seat_velocity": -1500.0, "k_deflection": -3000.0}
+    assert r["k1"] is None and r["status"] == one["status"] == "ok"
+    for key in ("tfe", "travel", "travel_rms", "damping_min", "abscissa"):
+        assert r[key] == one[key], key
+
+
+def test_a_filtered_structure_evaluates_with_its_margins(tmp_path, capsys):
+    design = small_design(
+        tmp_path,
+        '\n[ideal.controller]\nsignals = ["deflection", "seat_velocity", "seat_acceleration"]\n'
+        "filter = { seat_velocity = { order = 2 }, seat_acceleration = { order = 1 } }\n",
+    )
+    gains = tmp_path / "g.csv"
+    cols = "k_deflection,k_seat_velocity,k_seat_acceleration,f_seat_velocity,zeta_seat_velocity"
+    gains.write_text(
+        cols + ",f_seat_acceleration\n-3000,-1500,-5,40,0.7,30\n-3000,-1500,0,120,0.7,30\n"
+    )
+    code, doc = run_json(
+        capsys, "evaluate", str(design), "--system", "ideal", "--gains-file", str(gains), "--json"
+    )
+    assert code == 0
+    assert doc["parameters"] == cols.split(",") + ["f_seat_acceleration"]
+    a, b = doc["results"]
+    assert a["status"] == "ok" and a["tfe"] > 0 and a["damping_min"] >= 0.1
+    # a second row: no acceleration feedback, the velocity's filter at the rate's quarter
+    assert b["status"] == "ok" and b["parameters"]["k_seat_acceleration"] == 0.0
+    assert b["tfe"] != a["tfe"]
+
+
+def test_bounds_of_the_parameters_in_design_bounds(tmp_path):
+    from workbench.studies import load_design
+
+    design = load_design(
+        small_design(
+            tmp_path,
+            '\n[ideal.controller]\nsignals = ["deflection", "relative_velocity"]\n'
+            "filter = { relative_velocity = { order = 1 } }\n",
+        ).as_posix()
+    )
+    bounds = design.system("ideal").settings.bounds
+    assert bounds == {
+        "k_deflection": [-1e6, 5e4],  # the system's k1 bounds (from [pareto])
+        "k_relative_velocity": [-1e5, 1e4],  # its k2 bounds
+        "f_relative_velocity": [0.5, 125.0],  # [0.5, rate / 4] Hz
+    }
+    text = small_design(tmp_path).read_text()
+    text += '\n[ideal.controller]\nsignals = ["deflection", "base_acceleration"]\n'
+    text = text.replace(
+        "max_force = 2000.0",
+        "max_force = 2000.0\ndesign_bounds = { k_base_acceleration = [-50, 50] }",
+    )
+    path = tmp_path / "b.toml"
+    path.write_text(text)
+    got = load_design(path).system("ideal").settings.bounds
+    assert got["k_base_acceleration"] == [-50.0, 50.0]
+    assert got["k_deflection"] == [-1e6, 5e4]
+
+
+@pytest.mark.parametrize(
+    ("controller", "bounds", "gains", "message"),
+    [
+        ('signals = ["deflection", "seat_jerk"]', "", None, "unknown signal 'seat_jerk'"),
+        (
+            'signals = ["deflection"]\nfilter = { seat_velocity = { order = 1 } }',
+            "",
+            None,
+            "'seat_velocity' is not fed back",
+        ),
+        ('signals = ["deflection"]\nfilter = { deflection = { order = 3 } }', "", None, "order"),
+        ('signals = ["deflection"]\ngain = 3', "", None, "gain"),
+        ('signals = ["deflection"]', "f_deflection = [1, 10]", None, "unknown name 'f_deflection'"),
+        (
+            'signals = ["deflection"]\nfilter = { deflection = { order = 1 } }',
+            "f_deflection = [1, 300]",
+            None,
+            "half the controller's rate",
+        ),
+        (
+            'signals = ["deflection", "seat_velocity"]\nfilter = { deflection = { order = 1 } }',
+            "",
+            "k_deflection,k_seat_velocity\n-3000,-1500\n",
+            "missing column(s) ['f_deflection']",
+        ),
+        ('signals = ["seat_velocity", "deflection"]', "", "--gains", "--gains=K1,K2 is for"),
+    ],
+)
+def test_bad_input_is_named_with_exit_2(tmp_path, controller, bounds, gains, message):
+    text = small_design(tmp_path).read_text() + f"\n[ideal.controller]\n{controller}\n"
+    if bounds:
+        text = text.replace(
+            "max_force = 2000.0", f"max_force = 2000.0\ndesign_bounds = {{ {bounds} }}"
+        )
+    design = tmp_path / "bad.toml"
+    design.write_text(text)
+    args = [sys.executable, "-m", "workbench", "evaluate", str(design), "--system", "ideal"]
+    if gains == "--gains":
+        args.append("--gains=-3000,-1500")
+    else:
+        path = tmp_path / "g.csv"
+        path.write_text(gains or "k1,k2\n-3000,-1500\n")
+        args += ["--gains-file", str(path)]
+    proc = subprocess.run(args, capture_output=True, text=True, cwd=REPO, env=_env())
+    assert proc.returncode == 2, proc.stderr
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def _env():
+    return dict(os.environ, PYTHONPATH=str(REPO))
+
+
+def test_linearised_margins_of_a_dynamic_controller_match_the_simulated_step():
+    """The sampled loop's matrix with filter states and the acting command (the seat's
+    acceleration) has the eigenvalues of the simulated step's Jacobian at rest (RK4 with
+    20 substeps against the exact hold: to 1e-7)."""
+    import casadi as ca
+
+    from workbench.stability import LinearisedLoop
+
+    structure = ControllerStructure(
+        ("deflection", "seat_velocity", "seat_acceleration"),
+        (("seat_velocity", 2), ("seat_acceleration", 1)),
+    )
+    theta = np.array([-4000.0, -900.0, -15.0, 12.0, 0.6, 30.0])
+    loop = ClosedLoop(
+        one_dof(),
+        FS,
+        "Wd",
+        substeps=20,
+        strategy=ControlStrategy(IdealActuator({"f_c": FC}, max_force=1e6), np.array([FC])),
+        sensor=VelocitySensor("ideal"),
+        compiled=False,
+        timing=LoopTiming(FS, 1.0 / FS),
+        controller=structure,
+    )
+    step = loop._step
+    nf = loop.n_feedback
+    x = ca.SX.sym("x", loop.n_state)
+    w = ca.DM.zeros(len(loop.input_rows))
+    J = ca.Function("J", [x], [ca.jacobian(step(x, w, w, ca.DM(theta))[0][:nf], x[:nf])])
+    z_sim = np.sort_complex(np.linalg.eigvals(np.array(J(loop.initial_state()))))
+    z_lin = np.sort_complex(LinearisedLoop(loop).eigenvalues(theta))
+    assert z_sim.size == z_lin.size == 3 + 1 + 3
+    assert np.abs(z_sim - z_lin).max() < 1e-7

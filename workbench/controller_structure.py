@@ -49,6 +49,7 @@ from typing import Any
 import casadi as ca
 
 from workbench.errors import InputError
+from workbench.limits import MAX_GAIN
 from workbench.tomlfile import Section
 
 __all__ = [
@@ -60,6 +61,7 @@ __all__ = [
     "ZETA_BOUNDS",
     "ControllerStructure",
     "parse_controller",
+    "parameter_bounds",
 ]
 
 #: The signals a controller may feed back, with the unit of each and of its gain.
@@ -346,3 +348,63 @@ def parse_controller(sec: Section) -> ControllerStructure:
     except InputError as err:
         source = None if sec.source is None else str(sec.source)
         raise InputError(f"[{sec.where}] {err}", source) from None
+
+
+def parameter_bounds(
+    structure: ControllerStructure,
+    given: dict[str, Any],
+    defaults: dict[str, tuple[float, float]],
+    rate: float,
+    where: str,
+) -> tuple[tuple[str, float, float], ...]:
+    """Every parameter's ``(name, lo, hi)``: from ``design_bounds`` where it names it, else
+    the default (:meth:`ControllerStructure.default_bounds`).
+
+    Parameters
+    ----------
+    structure
+        The controller's structure.
+    given
+        ``{name: [lo, hi]}`` of the parameters a ``design_bounds`` table names.
+    defaults
+        ``{name: (lo, hi)}`` of every parameter.
+    rate
+        The controller's rate, Hz: a corner must lie below half of it (Nyquist).
+    where
+        The table, for messages (e.g. ``"[semi-active] design_bounds"``).
+
+    Raises
+    ------
+    InputError
+        Bounds that are not two numbers with lower < upper, a gain beyond
+        :data:`workbench.limits.MAX_GAIN`, a corner or damping ≤ 0, a corner at or above
+        half the controller's rate.
+    """
+    out = []
+    units = structure.units()
+    for name in structure.parameter_names:
+        if name not in given:
+            lo, hi = defaults[name]
+            out.append((name, float(lo), float(hi)))
+            continue
+        value = given[name]
+        ok = isinstance(value, (list, tuple)) and len(value) == 2
+        ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        if not ok:
+            raise InputError(
+                f"{where}: {name} = {value!r}; expected [lower, upper] in {units[name]}"
+            )
+        lo, hi = float(value[0]), float(value[1])
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise InputError(f"{where}: {name} = [{lo:g}, {hi:g}] needs lower < upper")
+        if name.startswith(("f_", "zeta_")) and lo <= 0:
+            raise InputError(f"{where}: {name} = [{lo:g}, {hi:g}] {units[name]} must be > 0")
+        if name.startswith("f_") and hi >= rate / 2:
+            raise InputError(
+                f"{where}: {name} = [{lo:g}, {hi:g}] Hz reaches half the controller's rate "
+                f"({rate / 2:g} Hz): a sampled filter has no corner there"
+            )
+        if max(abs(lo), abs(hi)) > MAX_GAIN:
+            raise InputError(f"{where}: {name} = [{lo:g}, {hi:g}] beyond the limit of {MAX_GAIN:g}")
+        out.append((name, lo, hi))
+    return tuple(out)

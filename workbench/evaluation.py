@@ -159,6 +159,9 @@ class GainEvaluation:
     design
         The seat's own parameters the gains were evaluated with, where a front varies
         them (``{"cs": N/m, "ds": N s/m}``; empty otherwise).
+    parameters
+        The controller's parameters evaluated, ``{name: value}`` (``k1``, ``k2`` for
+        eq. 4.14; ``k1``, ``k2`` above are NaN for another structure).
     demand_within_range
         Fraction of the record's samples (after the transient) whose demanded force the
         element can deliver at its stroke at rest (:func:`demand_within_range`; NaN for
@@ -194,6 +197,7 @@ class GainEvaluation:
     peak_acceleration: float = math.nan
     design: dict[str, float] = field(default_factory=dict)
     demand_within_range: float = math.nan
+    parameters: dict[str, float] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """Plain dict, NaN and ±inf as ``None``."""
@@ -476,32 +480,30 @@ class GainEvaluator:
             )
         return self._constraints
 
-    def abscissa(self, k1: float, k2: float) -> float:
-        """Equivalent abscissa of the sampled loop at rest at (k1, k2), 1/s.
+    def abscissa(self, *k: float) -> float:
+        """Equivalent abscissa of the sampled loop at rest at k, 1/s.
 
         Parameters
         ----------
-        k1
-            Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
-        k2
-            Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+        k
+            The controller's parameters: (k1 N/m, k2 N s/m) of eq. 4.14, or those of the
+            loop's structure in its ``parameter_names`` order.
         """
-        k = np.array([k1, k2], dtype=float)
+        k = np.array(k, dtype=float)
         if not np.all(np.isfinite(k)):
             return math.inf
         return self.linear.abscissa(k)
 
-    def keeps_margin(self, k1: float, k2: float) -> bool:
-        """Whether (k1, k2) keep the margin rule (stable, ζ_min at both delays, abscissa).
+    def keeps_margin(self, *k: float) -> bool:
+        """Whether k keeps the margin rule (stable, ζ_min at both delays, abscissa).
 
         Parameters
         ----------
-        k1
-            Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
-        k2
-            Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+        k
+            The controller's parameters: (k1 N/m, k2 N s/m) of eq. 4.14, or those of the
+            loop's structure in its ``parameter_names`` order.
         """
-        k = np.array([k1, k2], dtype=float)
+        k = np.array(k, dtype=float)
         if not np.all(np.isfinite(k)):
             return False
         return self._rule_status(k)[0] == "ok"
@@ -526,51 +528,46 @@ class GainEvaluator:
             ok = ok and alpha <= -rule.margin + MARGIN_TOL
         return ("ok" if ok else "margin"), alpha, zmin, zext
 
-    def margins(self, k1: float, k2: float) -> Margins:
-        """Least damping ratio, delay margin (s) and gain margin (–) at (k1, k2).
+    def margins(self, *k: float) -> Margins:
+        """Least damping ratio, delay margin (s) and gain margin (–) at k.
 
         Parameters
         ----------
-        k1
-            Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
-        k2
-            Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+        k
+            The controller's parameters: (k1 N/m, k2 N s/m) of eq. 4.14, or those of the
+            loop's structure in its ``parameter_names`` order.
         """
-        return self.linear.margins(np.array([k1, k2], dtype=float))
+        return self.linear.margins(np.array(k, dtype=float))
 
-    def simulate(self, k1: float, k2: float) -> Simulation:
-        """The exact model's simulation of the record at (k1, k2).
+    def simulate(self, *k: float) -> Simulation:
+        """The exact model's simulation of the record at k.
 
         Parameters
         ----------
-        k1
-            Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
-        k2
-            Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+        k
+            The controller's parameters: (k1 N/m, k2 N s/m) of eq. 4.14, or those of the
+            loop's structure in its ``parameter_names`` order.
         """
-        return self._run(k1, k2)[0]
+        return self._run(k)[0]
 
     def simulate_motion(
-        self, motion: tuple[np.ndarray, np.ndarray, np.ndarray], k1: float, k2: float
+        self, motion: tuple[np.ndarray, np.ndarray, np.ndarray], *k: float
     ) -> tuple[Simulation, bool]:
-        """Another record of the same length (e.g. a fresh seed) at (k1, k2): its
+        """Another record of the same length (e.g. a fresh seed) at k: its
         simulation and whether its ring-down grows (see :meth:`_run`).
 
         Parameters
         ----------
         motion
             The record as (q_s in m, q̇_s in m/s, q̈_s in m/s²).
-        k1
-            Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
-        k2
-            Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+        k
+            The controller's parameters: (k1 N/m, k2 N s/m) of eq. 4.14, or those of the
+            loop's structure in its ``parameter_names`` order.
         """
-        sim, tail = self._run(k1, k2, motion)
+        sim, tail = self._run(k, motion)
         return sim, ring_down(tail, sim.fs)
 
-    def _run(
-        self, k1: float, k2: float, motion: tuple | None = None
-    ) -> tuple[Simulation, np.ndarray]:
+    def _run(self, k: tuple, motion: tuple | None = None) -> tuple[Simulation, np.ndarray]:
         """The record and, in the same simulation, the ring-down after it (noise-free):
         the record's samples are those of a simulation of the record alone (the ring-down
         starts from the record's last base displacement and velocity), and the loop's
@@ -582,44 +579,63 @@ class GainEvaluator:
         tail = ring_down_motion(qs[-1], qs_dot[-1], self.loop.fs, hold_velocity=cab)
         ext = [np.concatenate([a, b]) for a, b in zip((qs, qs_dot, acc), tail, strict=True)]
         self.count += 1
-        sim = self.loop.simulate(*ext, self.transient, gains=(k1, k2), noise_samples=n)
+        sim = self.loop.simulate(*ext, self.transient, gains=k, noise_samples=n)
         for factor in REFINE:  # a fixed step that diverges is halved before blaming the loop
             if np.all(np.isfinite(sim.deflection)) and np.all(np.isfinite(sim.seat_acc)):
                 break
             if factor not in self._finer:
                 self._finer[factor] = self.loop._copy(substeps=factor * self.loop.substeps)
             sim = self._finer[factor].simulate(
-                *ext, self.transient, gains=(k1, k2), noise_samples=n
+                *ext, self.transient, gains=k, noise_samples=n
             )
         return sim.head(n), sim.seat_acc[n:]
 
-    def __call__(self, k1: float, k2: float, margins: bool = False) -> GainEvaluation:
-        """Evaluate (k1, k2): metrics and status; with ``margins`` also the delay and gain
-        margins (a search on the linearisation, about a second)."""
-        k1, k2 = float(k1), float(k2)
-        k = np.array([k1, k2])
+    def __call__(self, *theta: float, margins: bool = False) -> GainEvaluation:
+        """Evaluate the controller's parameters: metrics and status; with ``margins``
+        also the delay and gain margins (a search on the linearisation, about a second).
+
+        Parameters
+        ----------
+        theta
+            (k1 N/m, k2 N s/m) of eq. 4.14, or the parameters of the loop's structure in
+            its ``parameter_names`` order.
+        margins
+            Also the delay and gain margins.
+        """
+        structure = self.loop.structure
+        if len(theta) != structure.n_parameters:
+            raise InputError(
+                f"{len(theta)} parameter value(s) for a controller of "
+                f"{list(structure.parameter_names)}"
+            )
+        k = np.array(theta, dtype=float)
+        named = dict(zip(structure.parameter_names, (float(v) for v in k), strict=True))
+        k1, k2 = (float(k[0]), float(k[1])) if structure.is_default else (math.nan, math.nan)
         nan = math.nan
         if not np.all(np.isfinite(k)):
-            return GainEvaluation(k1, k2, nan, nan, nan, nan, math.inf, 0, "unstable")
+            return GainEvaluation(
+                k1, k2, nan, nan, nan, nan, math.inf, 0, "unstable", parameters=named
+            )
         if np.abs(k).max() > MAX_GAIN:  # an answer would be a number of nothing
             raise InputError(
-                f"gains k1 = {k1:g} N/m, k2 = {k2:g} N s/m: beyond the limit of {MAX_GAIN:g} in "
-                "size (no seat suspension has gains this large)"
+                f"parameters {named}: beyond the limit of {MAX_GAIN:g} in size (no seat "
+                "suspension has gains this large)"
             )
         status, alpha, zmin, zext = self._rule_status(k)
-        extra: dict[str, float] = {"damping_min": zmin, "damping_min_extra": zext}
+        extra: dict[str, Any] = {"damping_min": zmin, "damping_min_extra": zext}
+        extra["parameters"] = named
         if margins:
-            m = self.margins(k1, k2)
+            m = self.margins(*k)
             extra |= {
                 "delay_margin": m.delay_margin,
                 "gain_margin": m.gain_margin,
                 "delay_margin_confirmed": confirm_delay_margin(
-                    self.margin_loop or self.loop, (k1, k2), m.delay_margin
+                    self.margin_loop or self.loop, tuple(k), m.delay_margin
                 ),
             }
         if status == "unstable":
             return GainEvaluation(k1, k2, nan, nan, nan, nan, alpha, 0, "unstable", **extra)
-        sim, tail = self._run(k1, k2)
+        sim, tail = self._run(tuple(k))
         finite = np.all(np.isfinite(sim.weighted_seat)) and np.all(np.isfinite(sim.deflection))
         if not finite or ring_down(tail, sim.fs):
             return GainEvaluation(k1, k2, nan, nan, nan, nan, alpha, 0, "unstable", **extra)

@@ -113,7 +113,11 @@ def write_gain_table(doc: dict[str, Any], out: Path) -> Path:
     """
     out = _prepare(out)
     tag = doc["system"]
-    write_csv(pd.DataFrame(doc["results"]), out / f"gains_{tag}.csv")
+    rows = [  # the controller's parameters as columns of their own
+        {k: v for k, v in r.items() if k != "parameters"} | dict(r.get("parameters") or {})
+        for r in doc["results"]
+    ]
+    write_csv(pd.DataFrame(rows), out / f"gains_{tag}.csv")
     write_json(out / f"gains_{tag}.json", doc)
     return out / f"gains_{tag}.csv"
 

@@ -39,23 +39,35 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--out", help="also write time series, summary.json and figures here")
     p.add_argument("--gains", help="K1,K2: gains of the controlled system (N/m, N s/m)")
-    p.add_argument("--gains-file", help="CSV with columns k1, k2: evaluate every pair")
+    p.add_argument(
+        "--gains-file",
+        help="CSV with a column per controller parameter (k1, k2 for the default): "
+        "evaluate every row",
+    )
     p.set_defaults(func=cmd_evaluate)
     return p
 
 
-def read_gains_file(path: Path) -> list[tuple[float, float]]:
-    """The gain pairs of a CSV file with columns ``k1`` (N/m) and ``k2`` (N s/m).
+def read_gains_file(
+    path: Path, names: tuple[str, ...] = ("k1", "k2"), units: dict[str, str] | None = None
+) -> list[tuple[float, ...]]:
+    """The parameter rows of a CSV file with a column per name (default ``k1`` in N/m and
+    ``k2`` in N s/m; other columns are ignored).
 
     Parameters
     ----------
     path
         The CSV file.
+    names
+        The controller's parameters (:mod:`workbench.controller_structure`), in order.
+    units
+        ``{name: unit}`` for the messages (default eq. 4.14's).
 
     Returns
     -------
     list of tuple
-        (k1 N/m, k2 N s/m) per row, each checked (:func:`workbench.controller.check_gains`).
+        The values per row in ``names`` order; the default pair checked
+        (:func:`workbench.controller.check_gains`).
 
     Raises
     ------
@@ -83,23 +95,31 @@ def read_gains_file(path: Path) -> list[tuple[float, float]]:
         frame = pd.read_csv(path, index_col=False)
     except (ValueError, pd.errors.ParserError) as err:
         raise InputError(f"not a CSV table: {err}", str(path)) from None
-    missing = [c for c in ("k1", "k2") if c not in frame.columns]
+    names = tuple(names)
+    default = names == ("k1", "k2")
+    units = units or {"k1": "N/m", "k2": "N s/m"}
+    missing = [c for c in names if c not in frame.columns]
     if missing:
+        expected = ", ".join(f"{n} ({units.get(n, '')})".replace(" ()", "") for n in names)
         raise InputError(
-            f"missing column(s) {missing}; expected columns k1 (N/m) and k2 (N s/m), "
+            f"missing column(s) {missing}; expected columns {expected}, "
             f"found {list(frame.columns)}",
             str(path),
         )
-    values = frame[["k1", "k2"]].apply(pd.to_numeric, errors="coerce")
+    values = frame[list(names)].apply(pd.to_numeric, errors="coerce")
     bad = values.index[values.isna().any(axis=1) | ~values.abs().lt(math.inf).all(axis=1)]
     if len(bad):
-        raise InputError(f"line {int(bad[0]) + 2}: k1 and k2 must be finite numbers", str(path))
+        what = "k1 and k2" if default else ", ".join(names)
+        raise InputError(f"line {int(bad[0]) + 2}: {what} must be finite numbers", str(path))
     if values.empty:
-        raise InputError("no gain pairs in the file", str(path))
-    pairs = [(float(a), float(b)) for a, b in values.itertuples(index=False)]
-    for i, pair in enumerate(pairs, start=2):
-        check_gains(pair, f"{path}: line {i}")
-    return pairs
+        raise InputError(
+            "no gain pairs in the file" if default else "no rows in the file", str(path)
+        )
+    rows = [tuple(float(v) for v in row) for row in values.itertuples(index=False)]
+    if default:
+        for i, pair in enumerate(rows, start=2):
+            check_gains(pair, f"{path}: line {i}")
+    return rows
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -135,6 +155,14 @@ def _evaluate(args: argparse.Namespace, design: Any) -> int:
         raise InputError(f"system {args.system!r} needs --gains=K1,K2 or --gains-file F.csv")
     if args.gains_file:
         return _evaluate_file(args, design)
+    if args.system != "passive":
+        structure = design.system(args.system).controller
+        if not structure.is_default:
+            raise InputError(
+                f"--gains=K1,K2 is for the default controller (deflection, seat_velocity); "
+                f"system {args.system!r} feeds back {list(structure.signals)}: give "
+                f"--gains-file F.csv with columns {list(structure.parameter_names)}"
+            )
     gains = parse_gains(args.gains) if args.gains else (0.0, 0.0)
     log.info("evaluating %s, system %s", design.name, args.system)
     if args.system == "passive":
@@ -165,15 +193,21 @@ def _evaluate(args: argparse.Namespace, design: Any) -> int:
 
 
 def _evaluate_file(args: argparse.Namespace, design: Any) -> int:
-    """``--gains-file``: every gain pair of the file, one line (or JSON entry) each."""
-    pairs = read_gains_file(Path(args.gains_file))
+    """``--gains-file``: every row of the file, one line (or JSON entry) each."""
+    structure = design.system(args.system).controller
+    names = structure.parameter_names
+    pairs = read_gains_file(Path(args.gains_file), names, structure.units())
     evaluator = design.gain_evaluator(args.system)
     results = []
-    for i, (k1, k2) in enumerate(pairs, start=1):
-        ev = evaluator(k1, k2)
+    for i, theta in enumerate(pairs, start=1):
+        ev = evaluator(*theta)
         results.append(ev.to_json())
-        log.info("  %d/%d k1 %.0f, k2 %.0f: %s", i, len(pairs), k1, k2, ev.status)
+        shown = ", ".join(f"{n} {v:.4g}" for n, v in zip(names, theta, strict=True))
+        log.info("  %d/%d %s: %s", i, len(pairs), shown, ev.status)
     doc = {"design": design.name, "system": args.system, "results": results}
+    if not structure.is_default:
+        doc["controller"] = structure.describe()
+        doc["parameters"] = list(names)
     if args.out:
         log.info("wrote %s", write_gain_table(doc, Path(args.out)))
     if args.json:
@@ -183,10 +217,11 @@ def _evaluate_file(args: argparse.Namespace, design: Any) -> int:
         for r in results:
             tfe = "-" if r["tfe"] is None else f"{r['tfe']:.3f}"
             tr = "-" if r["travel"] is None else f"{r['travel'] * 1e3:.2f} mm"
-            print(
-                f"  k1 {r['k1']:>10.0f}  k2 {r['k2']:>9.0f}  TFE {tfe:>6}  travel {tr:>9}"
-                f"  {r['status']}"
-            )
+            if structure.is_default:
+                head = f"k1 {r['k1']:>10.0f}  k2 {r['k2']:>9.0f}"
+            else:
+                head = "  ".join(f"{n} {v:.4g}" for n, v in r["parameters"].items())
+            print(f"  {head}  TFE {tfe:>6}  travel {tr:>9}  {r['status']}")
     return 0
 
 

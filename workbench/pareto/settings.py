@@ -79,6 +79,10 @@ class ParetoSettings:
     controlled
         The front varies the controller's gains (``False``: the passive seat's front,
         whose only decision variables are ``design_bounds``).
+    controller_bounds
+        ``((name, lo, hi), ...)`` of every parameter of a controller structure other
+        than eq. 4.14's (:mod:`workbench.controller_structure`), in its order; empty for
+        the default, whose gains' bounds are ``k1_bounds``, ``k2_bounds``.
     """
 
     k1_bounds: tuple[float, float]
@@ -99,6 +103,7 @@ class ParetoSettings:
     polish: int | None = D.POLISH
     design_bounds: tuple[tuple[str, float, float], ...] = ()
     controlled: bool = True
+    controller_bounds: tuple[tuple[str, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         for name, (lo, hi) in (("k1", self.k1_bounds), ("k2", self.k2_bounds)):
@@ -135,7 +140,10 @@ class ParetoSettings:
 
     @property
     def bounds(self) -> dict[str, list[float]]:
-        """``{name: [lo, hi]}`` of every decision variable: ``k1``, ``k2`` (N/m, N s/m)
-        unless passive, then the ``design_bounds`` (``cs`` N/m, ``ds`` N s/m)."""
+        """``{name: [lo, hi]}`` of every decision variable: ``k1``, ``k2`` (N/m, N s/m; or
+        the ``controller_bounds``) unless passive, then the ``design_bounds`` (``cs``
+        N/m, ``ds`` N s/m)."""
         out = {"k1": list(self.k1_bounds), "k2": list(self.k2_bounds)} if self.controlled else {}
+        if self.controlled and self.controller_bounds:
+            out = {n: [lo, hi] for n, lo, hi in self.controller_bounds}
         return out | {n: [lo, hi] for n, lo, hi in self.design_bounds}

@@ -9,7 +9,7 @@ import numpy as np
 
 from workbench.callbacks import JacobianCallback
 from workbench.stability.linearised import LinearisedLoop
-from workbench.stability.sampled import MARGIN_BACKOFF, delayed_hold_derivative, loop_matrix
+from workbench.stability.sampled import MARGIN_BACKOFF, delayed_hold_derivative
 
 
 class LoopMargins(JacobianCallback):
@@ -49,7 +49,7 @@ class LoopMargins(JacobianCallback):
         self.margin = margin
         self.count = linear.count * (len(self.delays) + (1 if margin is not None else 0))
         self._cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.construct_callback(name, 2, self.count)
+        self.construct_callback(name, linear.n_gains, self.count)
 
     def _values(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         k = np.asarray(k, dtype=float).ravel()
@@ -58,7 +58,7 @@ class LoopMargins(JacobianCallback):
         rows, jac = [], []
         if not np.all(np.isfinite(k)):
             val = np.full(self.count, math.inf)
-            J = np.zeros((self.count, 2))
+            J = np.zeros((self.count, self.linear.n_gains))
         else:
             for j in range(self.linear.count):
                 for d in self.delays:
@@ -163,7 +163,7 @@ class DesignLoopMargins(JacobianCallback):
         self.count = len(self.delays) + (1 if margin is not None else 0)
         self._cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._at: tuple[np.ndarray, list] | None = None
-        self.construct_callback(name, 2 + len(self.index), self.count)
+        self.construct_callback(name, self.linear.n_gains + len(self.index), self.count)
 
     def _plant_at(self, pd: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Set the linearisation's plant to p_d; the derivatives (dA, dB) by each p_d."""
@@ -188,14 +188,19 @@ class DesignLoopMargins(JacobianCallback):
         for dA, dB in dirs:
             dPhi, dGl, dGe, m = delayed_hold_derivative(A, B, dA, dB, self.linear.period, delay)
             zero = (np.zeros_like(dPhi), np.zeros_like(dGl), None if dGe is None else 0 * dGe)
-            out.append(loop_matrix(dPhi, dGl, dGe, m, C) - loop_matrix(*zero, m, C))
+            lin = self.linear
+            out.append(
+                lin.feedback_matrix((dPhi, dGl, dGe, m), C, delay=delay)
+                - lin.feedback_matrix((*zero, m), C, delay=delay)
+            )
         return out
 
     def _values(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         theta = np.asarray(theta, dtype=float).ravel()
         if self._cache is not None and np.array_equal(self._cache[0], theta):
             return self._cache[1], self._cache[2]
-        k, pd = theta[:2], theta[2:]
+        ng = self.linear.n_gains
+        k, pd = theta[:ng], theta[ng:]
         if not np.all(np.isfinite(theta)):
             val, J = np.full(self.count, math.inf), np.zeros((self.count, theta.size))
         else:

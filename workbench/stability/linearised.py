@@ -20,7 +20,9 @@ from workbench.stability.sampled import (
     damping_ratios,
     delayed_hold,
     loop_matrix,
+    structure_loop_matrix,
 )
+from workbench.timing import split_delay
 
 
 @dataclass(frozen=True)
@@ -84,11 +86,17 @@ class LinearisedLoop:
             for j in range(P.shape[1]):
                 A, B = fn(x0, u0, P[:, j])
                 self.plants.append((np.array(A), np.array(B)))
-        k = ca.SX.sym("k", 2)
-        u = loop.command_function()(xs, k)
-        C = ca.substitute(ca.jacobian(u, xs), xs, ca.DM(x0))
-        dC = ca.jacobian(ca.vec(C), k)
-        self._command = ca.Function("command_jacobian", [k], [C, dC])
+        #: The controller's parameters (2 for eq. 4.14) and whether it is the paper's.
+        self.n_gains = loop.n_gains
+        self.default = loop.structure.is_default
+        k = ca.SX.sym("k", self.n_gains)
+        if self.default:
+            u = loop.command_function()(xs, k)
+            C = ca.substitute(ca.jacobian(u, xs), xs, ca.DM(x0))
+            dC = ca.jacobian(ca.vec(C), k)
+            self._command = ca.Function("command_jacobian", [k], [C, dC])
+        else:
+            self._command = _controller_jacobian(loop, x0, u0, k)
         self.n, self.nu = nc, loop.n_inputs
         self.period = loop.timing.period
         self.delay = loop.timing.delay
@@ -111,16 +119,51 @@ class LinearisedLoop:
         self._holds = {}
 
     def command(self, k: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-        """C(k) (nu × n) and its derivatives by k1 and k2.
+        """C(k) (nu × n) and its derivatives by k1 and k2 (the default structure); for
+        another structure the blocks of :func:`structure_loop_matrix` and theirs by
+        every parameter.
 
         Parameters
         ----------
         k
-            Gains (k1, k2), N/m and N s/m.
+            Gains (k1, k2), N/m and N s/m (another structure: its parameters).
         """
-        C, dC = (np.array(v) for v in self._command(np.asarray(k, dtype=float)))
+        got = [np.array(v) for v in self._command(np.asarray(k, dtype=float))]
+        if not self.default:
+            nb = len(got) // 2
+            blocks, dblocks = tuple(got[:nb]), got[nb:]
+            ders = [
+                tuple(
+                    d[:, i].reshape(b.shape, order="F")
+                    for b, d in zip(blocks, dblocks, strict=True)
+                )
+                for i in range(self.n_gains)
+            ]
+            return blocks, ders
+        C, dC = got
         n, nu = self.n, self.nu
-        return C, [dC[:, i].reshape(nu, n, order="F") for i in range(2)]
+        return C, [dC[:, i].reshape(nu, n, order="F") for i in range(self.n_gains)]
+
+    def feedback_matrix(self, held: tuple, C, constant: bool = True, delay: float | None = None):
+        """The loop matrix of a hold (:func:`delayed_hold`) and a command: C (the default
+        structure) or the blocks of :func:`structure_loop_matrix`.
+
+        Parameters
+        ----------
+        held
+            ``(Φ, Γ_late, Γ_early, m)`` (or their derivatives).
+        C
+            What :meth:`command` returned first (or one of its derivatives).
+        constant
+            Include the terms that do not depend on the command.
+        delay
+            The hold's delay, s (default the loop's): sets the acting command's slot.
+        """
+        if self.default:
+            return loop_matrix(*held, C, constant=constant)
+        m, frac = split_delay(self.delay if delay is None else delay, self.period)
+        acting = m + 1 if frac > 0 else m
+        return structure_loop_matrix(*held, C, acting, constant=constant)
 
     def hold(self, delay: float, scenario: int = 0) -> tuple:
         """:func:`delayed_hold` of a scenario at a delay (cached).
@@ -156,8 +199,12 @@ class LinearisedLoop:
             Factor on the command's feedback (1: the loop as designed).
         """
         C, _ = self.command(k)
-        held = self.hold(self.delay if delay is None else delay, scenario)
-        return loop_matrix(*held, gain * C)
+        delay = self.delay if delay is None else delay
+        held = self.hold(delay, scenario)
+        if self.default:
+            return loop_matrix(*held, gain * C)
+        Cx, Cz, Ca, *rest = C
+        return self.feedback_matrix(held, (gain * Cx, gain * Cz, gain * Ca, *rest), delay=delay)
 
     def eigenvalues(
         self, k: np.ndarray, delay: float | None = None, scenario: int = 0, gain: float = 1.0
@@ -259,10 +306,11 @@ class LinearisedLoop:
     def _eig(self, k: np.ndarray, delay: float, scenario: int, extra: list | None = None):
         C, dC = self.command(k)
         held = self.hold(delay, scenario)
-        M = loop_matrix(*held, C)
-        if not (np.all(np.isfinite(M)) and all(np.all(np.isfinite(d)) for d in dC)):
+        M = self.feedback_matrix(held, C, delay=delay)
+        dM = [self.feedback_matrix(held, d, False, delay) for d in dC]
+        if not (np.all(np.isfinite(M)) and all(np.all(np.isfinite(d)) for d in dM)):
             return None
-        dM = [loop_matrix(*held, d, constant=False) for d in dC] + list(extra or [])
+        dM += list(extra or [])
         lam, wl, vr = scipy.linalg.eig(M, left=True, right=True)
         return lam, wl, vr, dM
 
@@ -303,7 +351,7 @@ class LinearisedLoop:
         extra
             Derivatives of the loop matrix by further variables, or ``None``.
         """
-        ng = 2 + len(extra or [])
+        ng = self.n_gains + len(extra or [])
         got = self._eig(np.asarray(k, dtype=float), delay, scenario, extra)
         if got is None:
             return -math.inf, np.zeros(ng)
@@ -346,7 +394,7 @@ class LinearisedLoop:
         extra
             Derivatives of the loop matrix by further variables, or ``None``.
         """
-        ng = 2 + len(extra or [])
+        ng = self.n_gains + len(extra or [])
         got = self._eig(np.asarray(k, dtype=float), delay, scenario, extra)
         if got is None:
             return math.inf, np.zeros(ng)
@@ -458,3 +506,18 @@ class LinearisedLoop:
             self.delay_margin(k, scenario),
             self.gain_margin(k, scenario),
         )
+
+
+def _controller_jacobian(loop, x0: np.ndarray, u0: np.ndarray, k: ca.SX) -> ca.Function:
+    """k -> the blocks (C_x, C_z, C_a, A_zx, A_zz, A_za) of the controller linearised at
+    rest (:func:`workbench.stability.sampled.structure_loop_matrix`), then the Jacobian
+    of each (vectorised) by k."""
+    nc, nz, nu = loop.n_continuous, loop.n_controller, loop.n_inputs
+    xs, zs, us = ca.SX.sym("x", nc), ca.SX.sym("z", nz), ca.SX.sym("ua", nu)
+    u, zn = loop.controller_function()(xs, zs, us, k)
+    at = [xs, zs, us]
+    rest = [ca.DM(x0), ca.DM.zeros(nz), ca.DM(u0)]
+    blocks = [ca.jacobian(out, var) for out in (u, zn) for var in at]
+    blocks = [ca.substitute(b, ca.vertcat(*at), ca.vertcat(*rest)) for b in blocks]
+    ders = [ca.jacobian(ca.vec(b), k) for b in blocks]
+    return ca.Function("controller_jacobian", [k], blocks + ders)

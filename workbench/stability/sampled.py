@@ -240,3 +240,74 @@ def delayed_hold_derivative(
     E_late, G_late, dE_late, dG_late = _hold_derivative(A, B, dA, dB, period - frac)
     _, G_d, _, dG_d = _hold_derivative(A, B, dA, dB, frac)
     return dPhi, dG_late, dE_late @ G_d + E_late @ dG_d, m
+
+
+def structure_loop_matrix(
+    Phi: np.ndarray,
+    G_late: np.ndarray,
+    G_early: np.ndarray | None,
+    m: int,
+    blocks: tuple[np.ndarray, ...],
+    acting: int,
+    constant: bool = True,
+) -> np.ndarray:
+    """The delayed sampled loop's matrix with a dynamic controller, on
+    [x_j; z_{j−1}; u_{j−1}; …; u_{j−L}].
+
+    The controller at instant j (linearised): u_j = C_x x_j + C_z z_{j−1} + C_a u_{j−a},
+    z_j = A_zx x_j + A_zz z_{j−1} + A_za u_{j−a}, with z its filters' states and u_{j−a}
+    the command acting at the instant (``acting`` = a, it sets the seat's acceleration;
+    C_a and A_za are zero without that signal). With no filter and C_a = 0 it is
+    :func:`loop_matrix`. ``constant=False`` as there (the matrix is linear in the blocks).
+
+    Parameters
+    ----------
+    Phi, G_late, G_early, m
+        As :func:`loop_matrix` (:func:`delayed_hold`).
+    blocks
+        ``(C_x, C_z, C_a, A_zx, A_zz, A_za)``.
+    acting
+        a: the buffer slot of the command acting at the instant (≥ 1 where C_a ≠ 0).
+    constant
+        Include the terms that do not depend on the blocks.
+    """
+    Cx, Cz, Ca, Azx, Azz, Aza = blocks
+    n, nz, nu = Phi.shape[0], Azz.shape[0], Cx.shape[0]
+    L = m + (1 if G_early is not None else 0)
+    if acting > L or (acting == 0 and (np.any(Ca) or np.any(Aza))):
+        raise InputError(
+            "the seat's acceleration is fed back with no delay: the command would set the "
+            "acceleration it reads (an algebraic loop)"
+        )
+    N = n + nz + nu * L
+    M = np.zeros((N, N))
+    xs, zs = slice(0, n), slice(n, n + nz)
+
+    def slot(j: int) -> slice:
+        return slice(n + nz + nu * (j - 1), n + nz + nu * j)
+
+    def command_into(rows: slice, G: np.ndarray) -> None:
+        M[rows, xs] += G @ Cx
+        M[rows, zs] += G @ Cz
+        if acting >= 1:
+            M[rows, slot(acting)] += G @ Ca
+
+    if constant:
+        M[xs, xs] = Phi
+    for G, ago in ((G_late, m), (G_early, m + 1)):
+        if G is None:
+            continue
+        if ago == 0:
+            command_into(xs, G)
+        elif constant:
+            M[xs, slot(ago)] += G
+    M[zs, xs] = Azx
+    M[zs, zs] = Azz
+    if acting >= 1:
+        M[zs, slot(acting)] += Aza
+    if L:
+        command_into(slot(1), np.eye(nu))
+        if constant:
+            for j in range(2, L + 1):
+                M[slot(j), slot(j - 1)] = np.eye(nu)
+    return M

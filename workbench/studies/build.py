@@ -201,6 +201,7 @@ class Design:
             strategy=strategy,
             sensor=spec.sensor,
             timing=self.timing,
+            controller=spec.controller,
             **common,
         )
 

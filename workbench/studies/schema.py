@@ -23,7 +23,8 @@ from workbench.actuators.registry import load_element
 from workbench.body import PRESETS, BodyModel, Link, load_body_file
 from workbench.closed_loop import EndStops
 from workbench.controller import VelocitySensor
-from workbench.design_space import parse_design_bounds
+from workbench.controller_structure import ControllerStructure, parameter_bounds, parse_controller
+from workbench.design_space import DESIGN_UNITS, parse_design_bounds
 from workbench.errors import InputError
 from workbench.events import parse_events
 from workbench.identify.signals import unit_factor
@@ -364,7 +365,8 @@ def _system(
     substeps = sec.get("substeps", int, None)
     if substeps is not None and substeps < 1:
         raise sec.error("substeps", f"{substeps}; expected at least 1 (or omit: automatic)")
-    settings = _system_settings(sec, pareto)
+    structure = parse_controller(sec.table("controller", {}))
+    settings = _system_settings(sec, pareto, structure, loop.timing.rate)
     if name == "ideal":
         element, nlp_element, bandwidth, source = _ideal_element(sec)
     else:
@@ -384,20 +386,50 @@ def _system(
         source,
         cs_override,
         ds_override,
+        structure,
     )
 
 
-def _system_settings(sec: Section, pareto: dict[str, Any]) -> dict[str, Any]:
-    """``[pareto]``'s settings with a system's own bounds and ``design_bounds``."""
+def _system_settings(
+    sec: Section, pareto: dict[str, Any], structure: ControllerStructure, rate: float
+) -> dict[str, Any]:
+    """``[pareto]``'s settings with a system's own bounds and ``design_bounds`` (the
+    seat's ``cs``, ``ds`` and the controller's parameters under their names)."""
     k1 = _bounds(sec, "k1", None)
     k2 = _bounds(sec, "k2", None)
     settings = dict(pareto)
-    if sec.has("design_bounds"):
-        settings["design_bounds"] = _design_bounds(sec)
     if k1 is not None:
         settings["k1_bounds"] = k1
     if k2 is not None:
         settings["k2_bounds"] = k2
+    where = f"[{sec.where}] design_bounds"
+    given: dict[str, Any] = {}
+    if sec.has("design_bounds"):
+        raw = sec.get("design_bounds", dict, what="a table { cs = [lo, hi], ds = [lo, hi] }")
+        names = structure.parameter_names
+        for name in raw:
+            if name not in names and name not in DESIGN_UNITS:
+                raise InputError(
+                    f"{where}: unknown name {name!r}; expected one of {list(DESIGN_UNITS)} "
+                    f"(the seat's) or {list(names)} (the controller's)",
+                    str(sec.source),
+                )
+        given = {n: v for n, v in raw.items() if n in names}
+        seat = {n: v for n, v in raw.items() if n not in names}
+        if seat:
+            try:
+                settings["design_bounds"] = parse_design_bounds(seat, where)
+            except InputError as err:
+                raise InputError(str(err), str(sec.source)) from None
+    defaults = structure.default_bounds(settings["k1_bounds"], settings["k2_bounds"], rate)
+    try:
+        bounds = parameter_bounds(structure, given, defaults, rate, where)
+    except InputError as err:
+        raise InputError(str(err), str(sec.source)) from None
+    if structure.is_default:
+        settings["k1_bounds"], settings["k2_bounds"] = (b[1:] for b in bounds)
+    else:
+        settings["controller_bounds"] = bounds
     return settings
 
 

@@ -15,6 +15,7 @@ from workbench.actuators.base import ControlElement
 from workbench.body import BodyModel
 from workbench.closed_loop import EndStops
 from workbench.controller import VelocitySensor
+from workbench.controller_structure import ControllerStructure
 from workbench.pareto import ParetoSettings
 from workbench.sensors import SensorChain, SensorSpec
 from workbench.timing import LoopTiming
@@ -159,6 +160,9 @@ class SystemSpec:
         The passive suspension stiffness (N/m) and damping (N s/m) that stay beside the
         element, when they differ from ``[suspension]`` (e.g. ``ds = 0``: the MR damper
         replaces the passive damper), or ``None``.
+    controller
+        The signals the controller feeds back and their filters (the system's
+        ``controller`` table; default eq. 4.14).
     """
 
     name: str
@@ -171,3 +175,4 @@ class SystemSpec:
     source: str = ""
     cs: float | None = None
     ds: float | None = None
+    controller: ControllerStructure = field(default_factory=ControllerStructure)

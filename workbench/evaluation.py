@@ -585,9 +585,7 @@ class GainEvaluator:
                 break
             if factor not in self._finer:
                 self._finer[factor] = self.loop._copy(substeps=factor * self.loop.substeps)
-            sim = self._finer[factor].simulate(
-                *ext, self.transient, gains=k, noise_samples=n
-            )
+            sim = self._finer[factor].simulate(*ext, self.transient, gains=k, noise_samples=n)
         return sim.head(n), sim.seat_acc[n:]
 
     def __call__(self, *theta: float, margins: bool = False) -> GainEvaluation:

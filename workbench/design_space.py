@@ -23,6 +23,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from workbench.controller_structure import ControllerStructure
 from workbench.errors import InputError
 from workbench.tomlfile import Section
 
@@ -77,13 +78,29 @@ class DesignSpace:
     lower, upper
         Bounds in the variables' units (:data:`GAIN_UNITS`, :data:`DESIGN_UNITS`).
     gain_scale
-        c of the gains' sinh map: the passive suspension's (c_s, d_s), N/m and N s/m.
+        c of the gains' sinh map, one per gain: the passive suspension's (c_s, d_s), N/m
+        and N s/m (for another structure by the gain's unit, the occupant's mass for a
+        gain on an acceleration).
+    n_controller
+        How many of the first variables are the controller's (``None``: 2 when the first
+        two are ``k1``, ``k2``, else 0); of them the first ``len(gain_scale)`` are gains
+        (sinh map), the rest its filters' corners and dampings (log map, as the seat's).
+    controller_units
+        ``((name, unit), ...)`` of a controller structure's parameters other than
+        ``k1``, ``k2``.
     """
 
     names: tuple[str, ...]
     lower: tuple[float, ...]
     upper: tuple[float, ...]
-    gain_scale: tuple[float, float] = (1e4, 1e3)
+    gain_scale: tuple[float, ...] = (1e4, 1e3)
+    n_controller: int | None = None
+    controller_units: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.n_controller is None:
+            n = 2 if self.names[:2] == ("k1", "k2") else 0
+            object.__setattr__(self, "n_controller", n)
 
     @classmethod
     def build(
@@ -127,7 +144,83 @@ class DesignSpace:
     @property
     def controlled(self) -> bool:
         """The front varies the controller's gains (not the passive seat's front)."""
-        return self.names[:2] == ("k1", "k2")
+        return self.n_controller > 0
+
+    @property
+    def n_gains(self) -> int:
+        """How many variables are gains (the sinh map)."""
+        return min(len(self.gain_scale), self.n_controller) if self.controlled else 0
+
+    @classmethod
+    def for_controller(
+        cls,
+        structure: ControllerStructure,
+        bounds: tuple[tuple[str, float, float], ...],
+        suspension: tuple[float, float, float],
+        design: tuple[tuple[str, float, float], ...],
+        fallback: tuple[tuple[float, float], tuple[float, float], float],
+    ) -> DesignSpace:
+        """The space of a controller structure other than eq. 4.14's: every parameter a
+        decision variable, each gain's sinh scale c by its unit (c_s for N/m, d_s for
+        N s/m, the seat's mass m1 for N s²/m).
+
+        Parameters
+        ----------
+        structure
+            The controller's structure.
+        bounds
+            ``((name, lo, hi), ...)`` of its parameters (empty: its default bounds).
+        suspension
+            (c_s N/m, d_s N s/m, m1 kg) of the plant.
+        design
+            The seat's varied parameters as (name, lo, hi).
+        fallback
+            (k1 bounds, k2 bounds, controller rate Hz) for the default bounds.
+        """
+        cs, ds, m1 = suspension
+        by_unit = {"N/m": cs, "N s/m": ds, "N s2/m": m1}
+        units = structure.units()
+        scale = [by_unit[units[n]] if by_unit[units[n]] > 0 else 1.0 for n in structure.gain_names]
+        if not bounds:
+            bounds = tuple((n, *b) for n, b in structure.default_bounds(*fallback).items())
+        if tuple(b[0] for b in bounds) != structure.parameter_names:
+            raise InputError(
+                f"controller bounds for {[b[0] for b in bounds]}; the loop's controller has "
+                f"{list(structure.parameter_names)}"
+            )
+        return cls.for_structure(bounds, units, tuple(scale), design)
+
+    @classmethod
+    def for_structure(
+        cls,
+        bounds: tuple[tuple[str, float, float], ...],
+        units: dict[str, str],
+        gain_scale: tuple[float, ...],
+        design: tuple[tuple[str, float, float], ...],
+    ) -> DesignSpace:
+        """The space of a controller structure's parameters (then the seat's).
+
+        Parameters
+        ----------
+        bounds
+            ``((name, lo, hi), ...)`` of every controller parameter, gains first
+            (:mod:`workbench.controller_structure`).
+        units
+            ``{name: unit}`` of those parameters.
+        gain_scale
+            c of the sinh map of each gain.
+        design
+            The seat's varied parameters as (name, lo, hi): ``cs`` N/m, ``ds`` N s/m.
+        """
+        rows = list(bounds) + list(design)
+        return cls(
+            tuple(r[0] for r in rows),
+            tuple(float(r[1]) for r in rows),
+            tuple(float(r[2]) for r in rows),
+            tuple(float(c) for c in gain_scale),
+            len(bounds),
+            tuple((n, units[n]) for n, _, _ in bounds),
+        )
 
     @property
     def design_names(self) -> tuple[str, ...]:
@@ -141,11 +234,11 @@ class DesignSpace:
 
     def units(self) -> dict[str, str]:
         """``{name: unit}``."""
-        return {n: (GAIN_UNITS | DESIGN_UNITS)[n] for n in self.names}
+        return {n: (GAIN_UNITS | DESIGN_UNITS | dict(self.controller_units))[n] for n in self.names}
 
     # -- the scaled map ξ ↔ values --------------------------------------------------------
     def _gain_ab(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        c = np.array(self.gain_scale[: 2 if self.controlled else 0], dtype=float)
+        c = np.array(self.gain_scale[: self.n_gains], dtype=float)
         m = c.size
         lo, hi = np.array(self.lower[:m]), np.array(self.upper[:m])
         return c, np.arcsinh(lo / c), np.arcsinh(hi / c)
@@ -222,8 +315,9 @@ class DesignSpace:
         return ca.vertcat(*parts), ca.vertcat(*dparts)
 
     # -- the parts of a decision vector ---------------------------------------------------
-    def gains(self, values: np.ndarray) -> tuple[float, float]:
-        """(k1, k2) of a decision vector (zeros for the passive seat's front).
+    def gains(self, values: np.ndarray) -> tuple[float, ...]:
+        """(k1, k2) of a decision vector (zeros for the passive seat's front); for another
+        controller structure every parameter of the controller.
 
         Parameters
         ----------
@@ -231,7 +325,9 @@ class DesignSpace:
             Decision variables in their units.
         """
         v = np.asarray(values, dtype=float).ravel()
-        return (float(v[0]), float(v[1])) if self.controlled else (0.0, 0.0)
+        if not self.controlled:
+            return (0.0, 0.0)
+        return tuple(float(x) for x in v[: self.n_controller])
 
     def design(self, values: np.ndarray) -> dict[str, float]:
         """The seat parameters of a decision vector, ``{name: value}``.
@@ -242,7 +338,7 @@ class DesignSpace:
             Decision variables in their units.
         """
         v = np.asarray(values, dtype=float).ravel()
-        m = 2 if self.controlled else 0
+        m = self.n_controller
         return {n: float(x) for n, x in zip(self.design_names, v[m:], strict=True)}
 
     def named(self, values: np.ndarray) -> dict[str, float]:
@@ -273,9 +369,39 @@ class DesignSpace:
         mid and high ξ2; the seat's parameters at their stiffest (ξ near 1).
         """
         nd = len(self.design_names)
+        if self.controlled and self.names[0] != "k1":
+            return self._structure_corners()
         if self.controlled:
             stiff = [0.98] * nd
             return [np.array([0.02, x2, *stiff]) for x2 in (0.02, 0.5, 0.98)]
         if nd == 1:
             return [np.array([0.98]), np.array([0.5])]
         return [np.array([0.98] * nd), np.array([0.98, 0.5] + [0.98] * (nd - 2))]
+
+    def _structure_corners(self) -> list[np.ndarray]:
+        """:meth:`corners` of another controller structure: the gain on the deflection
+        (if fed back) most negative, the next gain at low, mid and high ξ, every other
+        gain at zero, the filters' corners high (ξ 0.98), their dampings at 0.7, the
+        seat's parameters at their stiffest."""
+        zero = self.scaled(np.zeros(self.size))
+        base = np.full(self.size, 0.98)
+        base[: self.n_gains] = np.clip(zero[: self.n_gains], 0.02, 0.98)
+        for i, name in enumerate(self.names[: self.n_controller]):
+            if name.startswith("zeta_"):
+                base[i] = float(np.clip(self.scaled(self._with(i, 0.7))[i], 0.0, 1.0))
+        first = 1 if self.names[0] == "k_deflection" else 0
+        if first:
+            base[0] = 0.02
+        out = []
+        for x2 in (0.02, 0.5, 0.98):
+            xi = base.copy()
+            if self.n_gains > first:
+                xi[first] = x2
+            out.append(xi)
+        return out
+
+    def _with(self, i: int, value: float) -> np.ndarray:
+        """A vector of ones (inside every log range's sign) with entry i set to value."""
+        v = np.array(self.lower, dtype=float)
+        v[i] = value
+        return v

@@ -210,8 +210,7 @@ class GainEvaluation:
 def record_spread(
     evaluator: GainEvaluator,
     motions: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
-    k1: float = 0.0,
-    k2: float = 0.0,
+    *k: float,
 ) -> dict[str, Any]:
     """One design over fresh records of the same length: the statistics every front point,
     the calibrated passive seat and a fixed input report beside their own record.
@@ -225,10 +224,9 @@ def record_spread(
     motions
         The fresh records as (q_s in m, q̇_s in m/s, q̈_s in m/s²), each as long as the
         design's record.
-    k1
-        Proportional gain on the deflection q1 − qs, N/m (eq. 4.14).
-    k2
-        Gain on the seat velocity q̇1, N s/m (eq. 4.14).
+    k
+        The controller's parameters: (k1 N/m, k2 N s/m) of eq. 4.14 (default zeros), or
+        those of the loop's structure in its ``parameter_names`` order.
 
     Returns
     -------
@@ -240,9 +238,10 @@ def record_spread(
     """
     if not motions:
         return {}
+    k = k or (0.0, 0.0)
     tfes, travels, contacts = [], [], []
     for motion in motions:
-        sim, _ = evaluator.simulate_motion(motion, k1, k2)
+        sim, _ = evaluator.simulate_motion(motion, *k)
         if not (np.all(np.isfinite(sim.deflection)) and np.all(np.isfinite(sim.weighted_seat))):
             tfes.append(math.inf)
             travels.append(math.inf)

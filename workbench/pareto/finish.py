@@ -60,9 +60,10 @@ def front_point(
         theta = problem.theta_of(ev)
         evaluator = problem.evaluator_at(theta)
         if problem.space.controlled:
-            mg = evaluator.margins(ev.k1, ev.k2)
+            k = problem.space.gains(theta)
+            mg = evaluator.margins(*k)
             margin_loop = evaluator.margin_loop or evaluator.loop
-            confirmed = confirm_delay_margin(margin_loop, (ev.k1, ev.k2), mg.delay_margin)
+            confirmed = confirm_delay_margin(margin_loop, k, mg.delay_margin)
             zmin, dm, gm = mg.damping_min, mg.delay_margin, mg.gain_margin
         else:  # no feedback: no delay or gain margin; the modes' least damping
             confirmed, zmin, dm, gm = None, ev.damping_min, math.nan, math.nan
@@ -147,8 +148,9 @@ def spread_points(problem: Any, points: list[FrontPoint]) -> list[FrontPoint]:
         if p.status != "optimal":
             out.append(p)
             continue
-        ev = problem.evaluator_at(problem.space.vector(p.parameters))
-        stats = record_spread(ev, problem.spread_motions, p.k1, p.k2)
+        theta = problem.space.vector(p.parameters)
+        ev = problem.evaluator_at(theta)
+        stats = record_spread(ev, problem.spread_motions, *problem.space.gains(theta))
         problem.evaluations += len(problem.spread_motions)
         over = bool(stats["travel_p95"] > problem.travel_limit)
         out.append(replace(p, **stats, travel_p95_over_limit=over))
@@ -182,7 +184,8 @@ def check_delay(problem: Any, points: list[FrontPoint]) -> list[FrontPoint]:
         if p.status != "optimal":
             out.append(p)
             continue
-        res = problem.delayed_evaluator(problem.space.vector(p.parameters))(p.k1, p.k2)
+        theta = problem.space.vector(p.parameters)
+        res = problem.delayed_evaluator(theta)(*problem.space.gains(theta))
         problem.evaluations += 1
         out.append(replace(p, delay_checked=res.status != "unstable"))
     bad = [p.point for p in out if p.delay_checked is False]

@@ -124,7 +124,7 @@ class ParetoProblem(TracerDefaults):
                 f"the Pareto front constrains the maximum travel; travel_kind {travel_kind!r} "
                 "is reported but cannot be the constraint"
             )
-        self.W = nlp_loop.drive(self.qs, self.qs_dot)
+        self.W = nlp_loop.drive(self.qs, self.qs_dot, qs_ddot=self.base_acc)
         wb = apply_weighting(self.base_acc, exact_loop.fs, exact_loop.weighting)
         self.aw_base = float(np.sqrt(np.mean(wb[self.i0 :] ** 2)))
         self.plant = exact_loop.plant
@@ -179,6 +179,15 @@ class ParetoProblem(TracerDefaults):
             settings.design_bounds,
             (float(self.gain_scale[0]), float(self.gain_scale[1])),
         )
+        structure = self.nlp_loop.structure
+        if settings.controlled and not structure.is_default:
+            self.space = DesignSpace.for_controller(
+                structure,
+                settings.controller_bounds,
+                (cs, ds, m1),
+                settings.design_bounds,
+                (settings.k1_bounds, settings.k2_bounds, self.nlp_loop.timing.rate),
+            )
 
     def _vary_design(
         self, plant_parameters: np.ndarray | None, parameter_names: tuple[str, ...]
@@ -258,7 +267,11 @@ class ParetoProblem(TracerDefaults):
         ev : GainEvaluation
             An exact evaluation.
         """
-        gains = [ev.k1, ev.k2] if self.space.controlled else []
+        names = self.space.names[: self.space.n_controller]
+        if self.space.names[:2] == ("k1", "k2") or not ev.parameters:
+            gains = [ev.k1, ev.k2] if self.space.controlled else []
+        else:
+            gains = [ev.parameters[n] for n in names]
         return np.array(gains + [ev.design[n] for n in self.space.design_names], dtype=float)
 
     def plant_vector(self, theta: np.ndarray) -> np.ndarray | None:
@@ -461,8 +474,7 @@ class ParetoProblem(TracerDefaults):
         """
         theta = np.asarray(theta, dtype=float).ravel()
         self.evaluations += 1
-        k1, k2 = self.space.gains(theta)
-        ev = self.evaluator_at(theta)(k1, k2)
+        ev = self.evaluator_at(theta)(*self.space.gains(theta))
         design = self.space.design(theta)
         return replace(ev, design=design) if design else ev
 

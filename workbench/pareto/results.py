@@ -183,16 +183,21 @@ class Front:
         """
         try:
             bounds = data["bounds"]
-            controlled = "k1" in bounds
+            seat = ("cs", "ds")
+            ctrl = tuple(  # another controller structure's parameters (not k1, k2)
+                (n, float(v[0]), float(v[1]))
+                for n, v in bounds.items()
+                if n not in seat and n not in ("k1", "k2")
+            )
+            controlled = "k1" in bounds or bool(ctrl)
             settings = ParetoSettings(
-                k1_bounds=tuple(bounds["k1"]) if controlled else (0.0, 1.0),
-                k2_bounds=tuple(bounds["k2"]) if controlled else (0.0, 1.0),
+                k1_bounds=tuple(bounds["k1"]) if "k1" in bounds else (0.0, 1.0),
+                k2_bounds=tuple(bounds["k2"]) if "k2" in bounds else (0.0, 1.0),
                 design_bounds=tuple(
-                    (n, float(v[0]), float(v[1]))
-                    for n, v in bounds.items()
-                    if n not in ("k1", "k2")
+                    (n, float(v[0]), float(v[1])) for n, v in bounds.items() if n in seat
                 ),
                 controlled=controlled,
+                controller_bounds=ctrl,
                 points=max(2, len(data["points"])),  # an --epsilon run may hold one
                 starts=int(data.get("starts", 1)),
                 seed=int(data.get("seed", 0)),

@@ -174,13 +174,14 @@ def shooting_function(problem: Any, loop: ClosedLoop | None = None) -> ca.Functi
     )
     xi = ca.MX.sym("xi", nv)
     theta, dtheta = space.expr(xi)
-    k = theta[:2] if space.controlled else ca.DM.zeros(2)
+    nk = space.n_controller
+    k = theta[:nk] if space.controlled else ca.DM.zeros(loop.n_gains)
     x0 = np.concatenate([loop.initial_state(), np.zeros(nv * loop.n_state)])
     p = [ca.MX.sym("p", loop.n_parameters)] if parametric else []
     args = list(p)
     if design:  # p0 with the varied entries following θ
         pv = ca.MX(ca.DM(problem.p0))
-        m = 2 if space.controlled else 0
+        m = space.n_controller
         for j, i in enumerate(problem.design_index):
             pv[i] = theta[m + j]
         args = [pv]

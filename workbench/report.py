@@ -155,8 +155,11 @@ def write_front(design: Design, front: Any, out: Path, tag: str | None = None) -
     return path
 
 
-def write_grid_check(design: Design, front: Any, check: Any, out: Path) -> Path:
-    """Write a front's grid check: ``grid_check_<system>.json``, ``.csv`` and figure.
+def write_grid_check(
+    design: Design, front: Any, check: Any, out: Path, kind: str = "grid_check"
+) -> Path:
+    """Write a front's grid check: ``grid_check_<system>.json``, ``.csv`` and figure
+    (``kind = "random_check"``: the random check's, without the grid's figure).
 
     Parameters
     ----------
@@ -168,6 +171,8 @@ def write_grid_check(design: Design, front: Any, check: Any, out: Path) -> Path:
         Its check against the grid of gains.
     out : Path
         Output folder (created if needed).
+    kind : str
+        The files' stem: ``"grid_check"`` or ``"random_check"``.
 
     Returns
     -------
@@ -176,10 +181,12 @@ def write_grid_check(design: Design, front: Any, check: Any, out: Path) -> Path:
     """
     out = _prepare(out)
     tag = front.system
-    path = out / f"grid_check_{tag}.json"
+    path = out / f"{kind}_{tag}.json"
     write_json(path, check.to_json() | {"study": design.describe(), "versions": versions()})
-    write_csv(check.to_frame(), out / f"grid_check_{tag}.csv")
-    save_figure(plots.grid_check_figure(check, front, design.name), out / f"grid_check_{tag}.png")
+    write_csv(check.to_frame(), out / f"{kind}_{tag}.csv")
+    if kind == "grid_check":
+        figure = plots.grid_check_figure(check, front, design.name)
+        save_figure(figure, out / f"grid_check_{tag}.png")
     return path
 
 

@@ -17,7 +17,9 @@ A front that varies the seat's own parameters instead (the passive seat's front 
 ``cs``, ``ds``) is checked the same way on a grid over those, spaced geometrically over
 their bounds (they span decades, and are positive); it has no feedback, so no margin
 rule shrinks the region. A front of more than two decision variables is refused (n³ or
-more evaluations is no check one runs).
+more evaluations is no check one runs): :func:`random_check` samples any number of
+variables instead (N seeded points uniform in the NLP's scaled box, each evaluated on
+the exact model, every point of the front checked against them the same way).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ import pandas as pd
 
 from workbench.errors import InputError
 
-__all__ = ["GridCheck", "PointCheck", "grid_check", "rule_region", "SCAN"]
+__all__ = ["GridCheck", "PointCheck", "grid_check", "random_check", "rule_region", "SCAN"]
 
 #: Points per scaled gain of the scan of the margin rule that sizes the grid's region.
 SCAN = 61
@@ -277,7 +279,8 @@ def _design_grid_check(
         )
     axes = []
     for name, lo, hi in zip(space.names, space.lower, space.upper, strict=True):
-        axes.append(np.geomspace(lo, hi, n) if name not in ("k1", "k2") else np.linspace(lo, hi, n))
+        gain = name in ("k1", "k2") or name.startswith("k_")  # gains take either sign
+        axes.append(np.linspace(lo, hi, n) if gain else np.geomspace(lo, hi, n))
     total = n**space.size
     units = space.units()
     say(
@@ -343,3 +346,74 @@ def _point_checks(
             )
         )
     return checks
+
+
+def random_check(
+    problem: Any,
+    front: Any,
+    n: int,
+    seed: int = 0,
+    tolerance: float = 0.01,
+    progress: Callable[[str], None] | None = None,
+) -> GridCheck:
+    """A front against N seeded exact evaluations sampled in its decision box (any size).
+
+    The samples are uniform in the NLP's scaled variables ξ ∈ [0, 1]^n
+    (:meth:`workbench.pareto.ParetoProblem.gains`: the gains spread over decades of both
+    signs, the filters' corners and the seat's parameters on log scales), each
+    evaluated on the exact model (:meth:`~workbench.pareto.ParetoProblem.evaluate_theta`);
+    each optimal front point is beaten when a sample with status ``"ok"`` at no more
+    travel has a TFE lower by more than ``tolerance``.
+
+    Parameters
+    ----------
+    problem
+        The :class:`workbench.pareto.ParetoProblem` the front was traced with.
+    front
+        The traced :class:`workbench.pareto.Front`.
+    n
+        Samples (exact evaluations), at least 1.
+    seed
+        Seed of the samples.
+    tolerance
+        Relative TFE a sample must be lower by to beat a point, default 0.01 (1 %).
+    progress
+        Called with one-line progress messages.
+
+    Returns
+    -------
+    GridCheck
+        ``n`` the number of samples, ``grid`` the samples' evaluations.
+    """
+    if n < 1:
+        raise InputError(f"--check-random {n}: expected at least 1 sample")
+    say = progress or (lambda _line: None)
+    space = problem.space
+    rng = np.random.default_rng([int(seed), 18])
+    t0 = time.perf_counter()
+    grid: list[dict[str, Any]] = []
+    for j in range(1, n + 1):
+        theta = problem.gains(rng.uniform(0.0, 1.0, space.size))
+        g = problem.evaluate_theta(theta)
+        grid.append(
+            {nm: float(v) for nm, v in zip(space.names, theta, strict=True)}
+            | {
+                "status": g.status,
+                "tfe": _finite(g.tfe),
+                "travel": _finite(g.travel),
+                "travel_rms": _finite(g.travel_rms),
+            }
+        )
+        if j % 10 == 0 or j == n:
+            say(f"random check {front.system}: {j}/{n} samples evaluated")
+    bounds = space.bounds
+    return GridCheck(
+        system=front.system,
+        n=n,
+        tolerance=tolerance,
+        bounds=bounds,
+        design_bounds=bounds,
+        grid=tuple(grid),
+        points=tuple(_point_checks(front, grid, tolerance, space.names)),
+        seconds=time.perf_counter() - t0,
+    )

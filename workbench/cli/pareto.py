@@ -15,7 +15,7 @@ from workbench.robust import OBJECTIVES, RobustProblem
 from workbench.robust_front import parse_robust
 from workbench.robust_report import own_fronts, write_robust_report
 from workbench.studies import load_design
-from workbench.verify import grid_check
+from workbench.verify import grid_check, random_check
 
 __all__ = ["add_parser", "add_robust_arguments", "cmd_pareto", "cmd_robust", "parse_epsilons"]
 
@@ -61,7 +61,15 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         type=int,
         metavar="N",
         help="afterwards, check the front against an N x N grid of gains over the bounds "
-        "on the exact model (N^2 evaluations; fails if a point is beaten by > 1 %% in TFE)",
+        "on the exact model (N^2 evaluations; fails if a point is beaten by > 1 %% in TFE); "
+        "two decision variables only",
+    )
+    p.add_argument(
+        "--check-random",
+        type=int,
+        metavar="N",
+        help="afterwards, check the front against N seeded exact evaluations sampled in its "
+        "decision box (any number of variables; fails if a point is beaten by > 1 %% in TFE)",
     )
     p.add_argument(
         "--idealisations",
@@ -116,9 +124,15 @@ def cmd_pareto(args: argparse.Namespace) -> int:
     """
     if args.check_grid is not None and args.check_grid < 2:  # refused before the trace
         raise InputError(f"--check-grid {args.check_grid}: expected at least 2 points per gain")
+    if args.check_random is not None and args.check_random < 1:
+        raise InputError(f"--check-random {args.check_random}: expected at least 1 sample")
+    if args.check_grid is not None and args.check_random is not None:
+        raise InputError("give --check-grid or --check-random, not both")
     if getattr(args, "robust", None):
-        if args.check_grid is not None:
-            raise InputError("--check-grid checks one design's front: it does not go with --robust")
+        if args.check_grid is not None or args.check_random is not None:
+            raise InputError(
+                "--check-grid and --check-random check one design's front: not with --robust"
+            )
         if args.idealisations:
             raise InputError("--idealisations traces one design's fronts: not with --robust")
         if args.epsilon is not None:
@@ -130,7 +144,12 @@ def cmd_pareto(args: argparse.Namespace) -> int:
         raise InputError("--idealisations: the passive seat has no control loop to idealise")
     if epsilons is not None and args.idealisations:
         raise InputError("--idealisations traces whole fronts: not with --epsilon")
-    design.settings_of(args.system)  # a passive seat without [passive] design_bounds: exit 2
+    names = list(design.settings_of(args.system).bounds)  # passive without design_bounds: 2
+    if args.check_grid is not None and len(names) > 2:
+        raise InputError(
+            f"--check-grid: the {args.system} front varies {len(names)} decision variables "
+            f"({', '.join(names)}); the grid check covers two: use --check-random N"
+        )
     args.epsilons = epsilons
     out = Path(args.out) if args.out else Path("results") / design.name
     with output_lock(out):
@@ -216,7 +235,8 @@ def _pareto(args: argparse.Namespace, design: Any, out: Path) -> int:
     if args.json:
         js = front.to_json()
         if check is not None:
-            js["grid_check"] = {k: v for k, v in check.to_json().items() if k != "grid"}
+            key = "random_check" if args.check_random is not None else "grid_check"
+            js[key] = {k: v for k, v in check.to_json().items() if k != "grid"}
         if variants is not None:
             js["idealisations"] = {k: v.to_json() for k, v in variants.items()}
         print_json(js)
@@ -224,13 +244,25 @@ def _pareto(args: argparse.Namespace, design: Any, out: Path) -> int:
         _print_front(design, args.system, problem, front, check, path)
     failed = [p for p in front.points if p.status != "optimal"]
     if check is not None and not check.passed:
-        log.error("the grid check found front points beaten by more than 1 %% in TFE")
+        log.error("the check found front points beaten by more than 1 %% in TFE")
         return 1
     return 1 if len(failed) == len(front.points) else 0
 
 
 def _grid_check(args: argparse.Namespace, design: Any, problem: Any, front: Any, out: Path) -> Any:
-    """``--check-grid N``: the front against an N x N grid of gains, written; or ``None``."""
+    """``--check-grid N``: the front against an N x N grid of gains, written (``--check-random
+    N``: against N seeded samples); or ``None``."""
+    if args.check_random is not None:
+        check = random_check(problem, front, args.check_random, problem.settings.seed, log.info)
+        cpath = write_grid_check(design, front, check, out, kind="random_check")
+        log.info(
+            "random check (%d samples, %d ok): %s; wrote %s",
+            check.n,
+            check.ok_count,
+            "no point beaten by more than 1 %" if check.passed else "POINTS BEATEN",
+            cpath,
+        )
+        return check
     if args.check_grid is None:
         return None
     check = grid_check(problem, front, args.check_grid, progress=log.info)

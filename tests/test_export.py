@@ -31,6 +31,7 @@ from workbench.actuators.mr_damper import BoucWenDamper
 from workbench.cli import export as export_command
 from workbench.closed_loop import ClosedLoop
 from workbench.controller import ControlStrategy, VelocitySensor
+from workbench.controller_structure import ControllerStructure
 from workbench.errors import InputError, WorkbenchError
 from workbench.export import (
     MAX_OBSERVER_SUBSTEPS,
@@ -496,3 +497,54 @@ def test_a_voltage_driven_damper_exports_a_voltage_command(semi):
         spec.element, spec.element.parameter_vector(), spec.sensor, SEMI_GAINS, 500.0, 30.0
     )
     assert [(c.name, c.unit) for c in amps.commands] == [("current", "A")]
+
+
+def test_a_filtered_controller_exports_its_filter_states(at1x, tmp_path, compiler):
+    """Another controller structure (issue 18): the seat's velocity through a second-order
+    low-pass, its acceleration through a first-order one. The filters' states are in the
+    exported struct, and the compiled step gives the closed loop's commands to 1e-9."""
+    structure = ControllerStructure(
+        ("deflection", "seat_velocity", "seat_acceleration"),
+        (("seat_velocity", 2), ("seat_acceleration", 1)),
+    )
+    systems = dict(at1x.systems)
+    systems["ideal"] = replace(systems["ideal"], controller=structure)
+    design = replace(at1x, systems=systems)
+    theta = (5000.0, -8000.0, -20.0, 40.0, 0.6, 60.0)
+    spec = design.system("ideal")
+    loop = ClosedLoop(
+        design.plant(),
+        design.excitation.fs,
+        design.weighting,
+        end_stops=design.suspension.end_stops,
+        system="ideal",
+        strategy=ControlStrategy(spec.element, spec.element.parameter_vector()),
+        sensor=spec.sensor,
+        compiled=False,
+        timing=design.timing,
+        controller=structure,
+    )
+    m = design.base_motion()
+    sim = loop.simulate(
+        m.displacement, m.velocity, m.acceleration, transient=0.5, gains=theta, noise=False
+    )
+    result = export_controller(design, "ideal", tmp_path, gains=theta, prefix="filtered")
+    assert [s.name for s in result.measurements] == [
+        "deflection",
+        "seat_velocity",
+        "seat_acceleration",
+    ]
+    ctrl = digital_controller(design, "ideal", theta)
+    assert ctrl.state_names == (
+        "filter_seat_velocity_0",
+        "filter_seat_velocity_1",
+        "filter_seat_acceleration",
+    )
+    header = (tmp_path / "filtered.h").read_text()
+    assert "#define FILTERED_N_STATE 3" in header
+    assert "#define FILTERED_ZETA_SEAT_VELOCITY 0.6 " in header
+    assert result.to_json()["parameters"]["f_seat_velocity"] == 40.0
+    cmd, fa = CompiledController(tmp_path).run(ctrl.measurements_from(sim))
+    ref = sim.extra["force_desired_N"]
+    np.testing.assert_allclose(fa, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+    _assert_commands(cmd[:, 0], sim.extra["u_force"], spec.element)

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from workbench.cli.common import log, output_lock, print_json
+from workbench.cli.evaluate import read_gains_file
 from workbench.controller import parse_gains
 from workbench.errors import InputError
 from workbench.export import DEFAULT_VELOCITY_MAX, export_controller
@@ -36,6 +37,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--gains",
         help="K1,K2: the gains instead of a front point, N/m and N s/m (write --gains=K1,K2)",
+    )
+    p.add_argument(
+        "--gains-file",
+        help="CSV of one row with a column per controller parameter, instead of a front "
+        "point (any controller structure)",
     )
     p.add_argument("--front", help="front file (default: results/<design>/pareto_<system>.json)")
     p.add_argument("--out", help="output folder (default: results/<design>/export_<system>/)")
@@ -75,9 +81,24 @@ def cmd_export(args: argparse.Namespace) -> int:
             "the passive seat has no controller to export: --system must be semi-active, "
             "active or ideal"
         )
-    if (args.point is None) == (args.gains is None):
-        raise InputError("give exactly one of --point N (a point of the stored front) or --gains")
+    given = [a for a in (args.point, args.gains, args.gains_file) if a is not None]
+    if len(given) != 1:
+        raise InputError(
+            "give exactly one of --point N (a point of the stored front), --gains or --gains-file"
+        )
+    structure = design.system(args.system).controller
+    if args.gains is not None and not structure.is_default:
+        raise InputError(
+            f"--gains=K1,K2 is for the default controller (deflection, seat_velocity); system "
+            f"{args.system!r} feeds back {list(structure.signals)}: give --point N or "
+            f"--gains-file F.csv with columns {list(structure.parameter_names)}"
+        )
     gains = parse_gains(args.gains) if args.gains is not None else None
+    if args.gains_file is not None:
+        rows = read_gains_file(Path(args.gains_file), structure.parameter_names, structure.units())
+        if len(rows) != 1:
+            raise InputError(f"{len(rows)} rows; an export takes one design", args.gains_file)
+        gains = rows[0]
     if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
         raise InputError(f"--rate {args.rate}: expected a positive rate in Hz")
     out = Path(args.out) if args.out else Path("results") / design.name / f"export_{args.system}"
@@ -98,9 +119,12 @@ def cmd_export(args: argparse.Namespace) -> int:
         print_json(result.to_json())
     else:
         src = f"point {result.point}" if result.point is not None else "gains given"
+        if structure.is_default:
+            shown = f"k1 {result.gains[0]:g} N/m, k2 {result.gains[1]:g} N s/m"
+        else:
+            shown = ", ".join(f"{n} {v:g}" for n, v in zip(result.names, result.gains, strict=True))
         print(
-            f"{result.design}: {result.system} controller ({src}), k1 {result.gains[0]:g} N/m, "
-            f"k2 {result.gains[1]:g} N s/m, {result.rate_hz:g} Hz"
+            f"{result.design}: {result.system} controller ({src}), {shown}, {result.rate_hz:g} Hz"
         )
         print("  in:  " + ", ".join(f"{s.name} [{s.unit}]" for s in result.measurements))
         print(

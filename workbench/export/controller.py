@@ -15,6 +15,7 @@ from scipy.integrate import solve_ivp
 from workbench.actuators.base import ControlElement
 from workbench.closed_loop import Simulation, rk4_step
 from workbench.controller import ControlStrategy, PrimaryController, VelocitySensor
+from workbench.controller_structure import ControllerStructure
 from workbench.errors import InputError
 from workbench.timing import split_delay
 
@@ -170,7 +171,8 @@ class DigitalController:
     sensor
         How q̇1 is measured.
     gains
-        (k1 N/m, k2 N s/m) of eq. 4.14.
+        (k1 N/m, k2 N s/m) of eq. 4.14; for another ``structure`` its parameters in its
+        ``parameter_names`` order.
     rate_hz
         The fixed sample rate, Hz.
     bandwidth_hz
@@ -182,6 +184,10 @@ class DigitalController:
     delay_s
         The dead time between measurement and command that the design's margins assume
         (``[loop] delay``), s: stated in the header and README, not added by the step.
+    structure
+        The signals fed back and their filters (default eq. 4.14): the filters' states
+        are the step's (``filter_<signal>[_j]``), updated each sample as the closed
+        loop's controller updates them (:mod:`workbench.controller_structure`).
     """
 
     def __init__(
@@ -195,10 +201,17 @@ class DigitalController:
         velocity_max: float = DEFAULT_VELOCITY_MAX,
         name: str = "controller_step",
         delay_s: float = 0.0,
+        structure: ControllerStructure | None = None,
     ) -> None:
-        k1, k2 = (float(g) for g in gains)
-        if not (math.isfinite(k1) and math.isfinite(k2)):
-            raise InputError(f"gains k1 = {k1} N/m, k2 = {k2} N s/m must be finite")
+        self.structure = structure if structure is not None else ControllerStructure()
+        names = self.structure.parameter_names
+        if len(gains) != len(names):
+            raise InputError(f"{len(gains)} parameter value(s) for a controller of {list(names)}")
+        theta = tuple(float(g) for g in gains)
+        if not all(math.isfinite(g) for g in theta):
+            if self.structure.is_default:
+                raise InputError(f"gains k1 = {theta[0]} N/m, k2 = {theta[1]} N s/m must be finite")
+            raise InputError(f"parameters {dict(zip(names, theta, strict=True))} must be finite")
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise InputError(f"export rate {rate_hz} Hz must be a positive number")
         if not (math.isfinite(velocity_max) and velocity_max > 0):
@@ -215,7 +228,7 @@ class DigitalController:
         self.element = element
         self.parameters = np.asarray(parameters, dtype=float)
         self.sensor = sensor
-        self.gains = (k1, k2)
+        self.gains = theta
         self.rate_hz = float(rate_hz)
         self.h = 1.0 / self.rate_hz
         self.delay_s = float(delay_s)
@@ -272,22 +285,34 @@ class DigitalController:
 
     def _measurement_signals(self) -> tuple[Signal, ...]:
         sig = [Signal("deflection", "m", "suspension deflection q1 - qs (stroke)")]
+        acc = Signal("seat_acceleration", "m/s^2", "acceleration of the seat (mass 1), q1''")
         if self.sensor.kind == "ideal":
             sig.append(Signal("seat_velocity", "m/s", "velocity of the seat (mass 1), dq1/dt"))
         else:
-            sig.append(
-                Signal("seat_acceleration", "m/s^2", "acceleration of the seat (mass 1), q1''")
-            )
-        if self.needs_velocity:
+            sig.append(acc)
+        if self.needs_velocity or self.structure.uses("relative_velocity"):
             sig.append(
                 Signal("relative_velocity", "m/s", "stroke velocity dq1/dt - dqs/dt (measured)")
             )
+        if self.structure.uses("seat_acceleration") and acc not in sig:
+            sig.append(acc)
+        if self.structure.uses("base_acceleration"):
+            sig.append(Signal("base_acceleration", "m/s^2", "acceleration of the seat base, qs''"))
         return tuple(sig)
+
+    @property
+    def n_filter(self) -> int:
+        """States of the controller's signal filters (0 for eq. 4.14)."""
+        return self.structure.n_states
 
     def _state_names(self) -> tuple[str, ...]:
         names: list[str] = []
         if self.sensor_matrices is not None:
             names.append("sensor_filter")
+        for signal, order in self.structure.filters:
+            names += (
+                [f"filter_{signal}"] if order == 1 else [f"filter_{signal}_{j}" for j in (0, 1)]
+            )
         if self.has_observer:
             names.append("observer_started")
             names += [f"observer_{n}" for n in self.element.states]
@@ -331,11 +356,12 @@ class DigitalController:
             "command", [fd, s, x, v], ca.cse([self.strategy.command(fd, s, x, v)])
         )
         if not self.has_observer:
-            n_meas, n_sensor = len(self.measurements), int(self.sensor_matrices is not None)
+            n_meas = len(self.measurements)
+            n_sensor = int(self.sensor_matrices is not None) + self.n_filter
             state = ca.SX.sym("state", self.n_state)
             meas = ca.SX.sym("meas", n_meas)
             f_a, nxt = measure(state[:n_sensor], meas)
-            vel = meas[2] if self.needs_velocity else 0
+            vel = meas[self._index("relative_velocity")] if self.needs_velocity else 0
             u = command(f_a, ca.SX.zeros(ns), meas[0], vel)
             return ca.Function(
                 self.name,
@@ -346,10 +372,15 @@ class DigitalController:
             )
         return self._observer_step(measure, command)
 
+    def _index(self, name: str) -> int:
+        """Index of a measurement by name."""
+        return [s.name for s in self.measurements].index(name)
+
     def _measure_function(self) -> ca.Function:
-        """Measurement processing and K y (eq. 4.14), as one SX function."""
+        """Measurement processing and K y (eq. 4.14; another structure's signals through
+        its filters), as one SX function of (sensor and filter states, measurements)."""
         n_meas, n_sensor = len(self.measurements), int(self.sensor_matrices is not None)
-        w = ca.SX.sym("sensor_state", n_sensor)
+        w = ca.SX.sym("sensor_state", n_sensor + self.n_filter)
         m = ca.SX.sym("meas", n_meas)
         if self.sensor_matrices is None:
             v_meas, w_next = m[1], ca.SX(0, 1)
@@ -357,8 +388,15 @@ class DigitalController:
             ad, bd, cd, dd = self.sensor_matrices
             v_meas = cd * w[0] + dd * m[1]  # FOH, state-shifted: output from this sample
             w_next = ad * w[0] + bd * m[1]
-        fa = PrimaryController().force(ca.vertcat(m[0], v_meas), ca.DM(self.gains))
-        return ca.Function("measure", [w, m], [fa, w_next])
+        if self.structure.is_default:
+            fa = PrimaryController().force(ca.vertcat(m[0], v_meas), ca.DM(self.gains))
+            return ca.Function("measure", [w, m], [fa, w_next])
+        values = {"deflection": m[0], "seat_velocity": v_meas}
+        for name in ("relative_velocity", "seat_acceleration", "base_acceleration"):
+            if self.structure.uses(name):
+                values[name] = m[self._index(name)]
+        fa, z_next = self.structure.command_force(values, w[n_sensor:], ca.DM(self.gains), self.h)
+        return ca.Function("measure", [w, m], [fa, ca.vertcat(w_next, z_next)])
 
     def _observer_pieces(self) -> tuple[list[tuple[float, int]], list[ca.Function]]:
         """The sample's pieces (fraction, RK4 sub-steps) and each piece's observer run."""
@@ -400,7 +438,8 @@ class DigitalController:
         """The step of an element whose command needs its state: observer, then command."""
         el = self.element
         ns, nu = len(el.states), len(el.inputs)
-        n_meas, n_sensor = len(self.measurements), int(self.sensor_matrices is not None)
+        n_meas = len(self.measurements)
+        n_sensor = int(self.sensor_matrices is not None) + self.n_filter
         pieces, observers = self._observer_pieces()
         m_d, delta = split_delay(self.delay_s, self.h)
         x, v = ca.SX.sym("x"), ca.SX.sym("v")
@@ -418,7 +457,7 @@ class DigitalController:
         j0 = i + 3 + ns
         prev = [state[j0 + nu * j : j0 + nu * (j + 1)] for j in range(self.n_previous)]
         received = [prev[m_d + 1], prev[m_d]] if delta > 0 else [prev[m_d]]  # u_{k-1-j}
-        vel = meas[2] if self.needs_velocity else ca.MX(0)
+        vel = meas[self._index("relative_velocity")] if self.needs_velocity else ca.MX(0)
         w1 = ca.vertcat(meas[0], vel)
         s_obs, t0 = s_prev, 0.0
         for run, (length, count), u_el in zip(observers, pieces, received, strict=True):
@@ -493,10 +532,17 @@ class DigitalController:
                 f"the record is sampled at {sim.fs:g} Hz, the controller runs at "
                 f"{self.rate_hz:g} Hz"
             )
-        cols = [sim.deflection, sim.q1_dot if self.sensor.kind == "ideal" else sim.seat_acc]
-        if self.needs_velocity:
-            cols.append(sim.q1_dot - sim.qs_dot)
-        return np.column_stack(cols)
+        by_name = {
+            "deflection": sim.deflection,
+            "seat_velocity": sim.q1_dot,
+            "seat_acceleration": sim.seat_acc,
+            "relative_velocity": sim.q1_dot - sim.qs_dot,
+            "base_acceleration": sim.base_acc,
+        }
+        return np.column_stack([by_name[s.name] for s in self.measurements])
+
+    def _gains_json(self) -> dict[str, float]:
+        return _gains_json_of(self)
 
     def describe(self) -> dict[str, Any]:
         """What the step computes, as plain data (SI units)."""
@@ -505,7 +551,9 @@ class DigitalController:
             "rate_hz": self.rate_hz,
             "period_s": self.h,
             "delay_s": self.delay_s,
-            "gains": {"k1_N_per_m": self.gains[0], "k2_N_s_per_m": self.gains[1]},
+            "gains": self._gains_json(),
+            "controller": self.structure.describe()
+            | {"filters_discretisation": "zero-order hold at the rate, read after the update"},
             "sensor": {
                 "kind": self.sensor.kind,
                 "highpass_hz": self.sensor.highpass_hz if self.sensor_matrices else None,
@@ -541,6 +589,13 @@ class DigitalController:
         }
 
 
+def _gains_json_of(ctrl: DigitalController) -> dict[str, float]:
+    """The controller's parameters for ``describe``: eq. 4.14's keys for the default."""
+    if ctrl.structure.is_default:
+        return {"k1_N_per_m": ctrl.gains[0], "k2_N_s_per_m": ctrl.gains[1]}
+    return dict(zip(ctrl.structure.parameter_names, ctrl.gains, strict=True))
+
+
 def _signal_json(s: Signal) -> dict[str, Any]:
     out: dict[str, Any] = {"name": s.name, "unit": s.unit, "description": s.description}
     if s.lower is not None:
@@ -565,7 +620,8 @@ def digital_controller(
     system
         ``"semi-active"``, ``"active"`` or ``"ideal"``.
     gains
-        (k1 N/m, k2 N s/m).
+        (k1 N/m, k2 N s/m); for another controller structure of the system its
+        parameters in its ``parameter_names`` order.
     rate_hz
         Sample rate, Hz; default the design's controller rate (``[loop] rate``), the only
         one accepted: the margins of the design's points hold at that rate.
@@ -598,4 +654,5 @@ def digital_controller(
         velocity_max=velocity_max,
         name=name,
         delay_s=timing.delay,
+        structure=spec.controller,
     )

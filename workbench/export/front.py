@@ -67,8 +67,11 @@ def read_front_point(path: str | Path, point: int, system: str) -> dict[str, Any
             "design to export",
             str(path),
         )
-    for key in ("k1", "k2"):
-        value = entry.get(key)
+    params = entry.get("parameters") if isinstance(entry.get("parameters"), dict) else {}
+    # eq. 4.14's k1, k2; another controller structure's parameters (k1, k2 null)
+    keys = ("k1", "k2") if entry.get("k1") is not None or not params else tuple(params)
+    for key in keys:
+        value = entry.get(key) if key in ("k1", "k2") else params.get(key)
         if not isinstance(value, int | float) or not math.isfinite(value):
             raise InputError(f"point {point}: {key} = {value!r} is not a finite gain", str(path))
     study = doc.get("study") if isinstance(doc.get("study"), dict) else {}

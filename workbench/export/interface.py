@@ -82,15 +82,13 @@ def c_header(ctrl: DigitalController, prefix: str, meta: dict[str, Any], sizes: 
         design_digest=meta["design_digest"],
         system=meta["system"],
         point=point,
-        k1=f"{ctrl.gains[0]:.10g}",
-        k2=f"{ctrl.gains[1]:.10g}",
+        parameters_text=_parameters_text(ctrl),
         rate=f"{ctrl.rate_hz:g}",
         delay_ms=f"{ctrl.delay_s * 1e3:g}",
         rate_c=c_double(ctrl.rate_hz),
         period_c=c_double(ctrl.h),
         delay_c=c_double(ctrl.delay_s),
-        k1_c=c_double(ctrl.gains[0]),
-        k2_c=c_double(ctrl.gains[1]),
+        parameter_defines=_parameter_defines(ctrl, P),
         n_meas=len(ctrl.measurements),
         n_cmd=len(ctrl.commands),
         n_state=max(1, ctrl.n_state),
@@ -127,6 +125,47 @@ def c_source(ctrl: DigitalController, prefix: str, core: str) -> str:
         core=core,
         name=ctrl.name,
         state0=", ".join(c_double(v) for v in ctrl.initial_state()) or "0.0",
+    )
+
+
+def _parameters_text(ctrl: DigitalController) -> str:
+    """The header's one-line statement of the controller's parameters."""
+    if ctrl.structure.is_default:
+        return f"k1 = {ctrl.gains[0]:.10g} N/m, k2 = {ctrl.gains[1]:.10g} N s/m"
+    units = ctrl.structure.units()
+    return ", ".join(
+        f"{n} = {v:.10g} {units[n]}"
+        for n, v in zip(ctrl.structure.parameter_names, ctrl.gains, strict=True)
+    )
+
+
+def _parameter_defines(ctrl: DigitalController, P: str) -> str:
+    """``#define`` lines of the controller's parameters (``_K1``, ``_K2`` for eq. 4.14)."""
+    if ctrl.structure.is_default:
+        return (
+            f"#define {P}_K1 {c_double(ctrl.gains[0])} /* N/m, eq. 4.14 */\n"
+            f"#define {P}_K2 {c_double(ctrl.gains[1])} /* N s/m, eq. 4.14 */"
+        )
+    units = ctrl.structure.units()
+    return "\n".join(
+        f"#define {P}_{n.upper()} {c_double(v)} /* {units[n]} */"
+        for n, v in zip(ctrl.structure.parameter_names, ctrl.gains, strict=True)
+    )
+
+
+def _gains_text(ctrl: DigitalController) -> str:
+    """The README's line of the controller's parameters."""
+    if ctrl.structure.is_default:
+        return (
+            f"- Gains (eq. 4.14, F_a = k1 (q1 − qs) + k2 q̇1): k1 = {ctrl.gains[0]:.10g} N/m,\n"
+            f"  k2 = {ctrl.gains[1]:.10g} N s/m"
+        )
+    st = ctrl.structure
+    filters = ", ".join(f"{s} (order {o})" for s, o in st.filters) or "none"
+    return (
+        f"- Controller: F_a = Σ k_s y_s over the signals {', '.join(st.signals)}; low-pass "
+        f"filters (zero-order hold at the rate, their states in the struct): {filters}\n"
+        f"- Parameters: {_parameters_text(ctrl)}"
     )
 
 
@@ -211,8 +250,7 @@ def readme(ctrl: DigitalController, prefix: str, meta: dict[str, Any]) -> str:
         element=ctrl.element.name,
         kind=ctrl.element.kind,
         source=_design_point(meta),
-        k1=f"{ctrl.gains[0]:.10g}",
-        k2=f"{ctrl.gains[1]:.10g}",
+        gains_text=_gains_text(ctrl),
         rate=f"{ctrl.rate_hz:g}",
         period=f"{ctrl.h:g}",
         minimum_rate=f"{ctrl.describe()['minimum_rate_hz']:g}",

@@ -41,7 +41,9 @@ class ExportResult:
     rate_hz
         The fixed sample rate, Hz.
     gains
-        (k1 N/m, k2 N s/m).
+        (k1 N/m, k2 N s/m); another controller structure's parameters in its order.
+    names
+        The parameters' names (``k1``, ``k2`` for eq. 4.14).
     design, system
         Design name and system.
     point
@@ -58,7 +60,7 @@ class ExportResult:
     prefix: str
     files: dict[str, str]
     rate_hz: float
-    gains: tuple[float, float]
+    gains: tuple[float, ...]
     design: str
     system: str
     point: int | None
@@ -66,6 +68,7 @@ class ExportResult:
     commands: tuple[Signal, ...]
     observer_substeps: int
     design_point: dict[str, Any] = field(repr=False, default_factory=dict)
+    names: tuple[str, ...] = ("k1", "k2")
 
     def to_json(self) -> dict[str, Any]:
         """Plain-data form (SI units)."""
@@ -74,8 +77,7 @@ class ExportResult:
             "prefix": self.prefix,
             "files": dict(self.files),
             "rate_hz": self.rate_hz,
-            "k1": self.gains[0],
-            "k2": self.gains[1],
+            **_gains_keys(self.names, self.gains),
             "design": self.design,
             "system": self.system,
             "point": self.point,
@@ -183,23 +185,42 @@ def export_controller(
         commands=ctrl.commands,
         observer_substeps=ctrl.observer_substeps,
         design_point=meta,
+        names=ctrl.structure.parameter_names,
     )
+
+
+def _gains_keys(names: tuple[str, ...], gains: tuple[float, ...]) -> dict[str, Any]:
+    """``k1``, ``k2`` (eq. 4.14), or ``k1``, ``k2`` null and ``parameters`` by name."""
+    if tuple(names) == ("k1", "k2"):
+        return {"k1": gains[0], "k2": gains[1]}
+    return {"k1": None, "k2": None, "parameters": dict(zip(names, gains, strict=True))}
 
 
 def _gains_of(
     design: Any,
     system: str,
-    gains: tuple[float, float] | None,
+    gains: tuple[float, ...] | None,
     point: int | None,
     front: str | Path | None,
-) -> tuple[dict[str, Any] | None, tuple[float, float]]:
-    """The front entry (``None`` for gains given) and the gains (k1 N/m, k2 N s/m)."""
+) -> tuple[dict[str, Any] | None, tuple[float, ...]]:
+    """The front entry (``None`` for gains given) and the gains (k1 N/m, k2 N s/m; another
+    structure's parameters in its order)."""
     if (gains is None) == (point is None):
         raise InputError("give exactly one of a front point (--point N) or gains (--gains=K1,K2)")
     if point is None:
         return None, gains
     entry = _front_entry(design, system, int(point), front)
-    return entry, (float(entry["k1"]), float(entry["k2"]))
+    structure = design.system(system).controller
+    if structure.is_default:
+        return entry, (float(entry["k1"]), float(entry["k2"]))
+    params = entry.get("parameters") or {}
+    missing = [n for n in structure.parameter_names if n not in params]
+    if missing:
+        raise InputError(
+            f"point {point} of the stored front has no {missing}: it was traced with another "
+            f"controller than the design's {list(structure.parameter_names)}; re-trace it"
+        )
+    return entry, tuple(float(params[n]) for n in structure.parameter_names)
 
 
 def _front_entry(design: Any, system: str, point: int, front: str | Path | None) -> dict[str, Any]:
@@ -253,8 +274,7 @@ def _metadata(
         "design_digest": design.digest(),
         "system": system,
         "point": entry["point"] if entry else None,
-        "k1": gains[0],
-        "k2": gains[1],
+        **_gains_keys(ctrl.structure.parameter_names, gains),
         "front": {
             k: entry.get(k)
             for k in ("front_file", "front_sha256", "front_digest", "tfe", "travel", "status")

@@ -460,7 +460,19 @@ def _controlled_row(
     # a front that varied the seat's own parameters: its point's seat, not the design's
     seat = {n: v for n, v in p.parameters.items() if n in DESIGN_UNITS} or None
     ev = design.gain_evaluator(system, seat)
-    sim = ev.simulate(p.k1, p.k2)
+    structure = design.system(system).controller
+    if structure.is_default:
+        k = (p.k1, p.k2)
+    else:  # another controller structure: its parameters from the point
+        missing = [n for n in structure.parameter_names if n not in p.parameters]
+        if missing:
+            raise InputError(
+                f"the stored {system} front has no {missing}: it was traced with another "
+                f"controller than the design's {list(structure.parameter_names)}; re-trace it "
+                "(compare --refresh)"
+            )
+        k = tuple(float(p.parameters[n]) for n in structure.parameter_names)
+    sim = ev.simulate(*k)
     s = sim.summary(design.suspension.travel_kind)
     row = SystemRow(
         system,
@@ -477,12 +489,10 @@ def _controlled_row(
         p.tfe_mean,
         p.tfe_p95,
         p.travel_p95,
-        dict(seat or {}),
+        dict(seat or {}) if structure.is_default else dict(p.parameters),
     )
     trans = _transmissibility(sim)
-    step = design.closed_loop(system, suspension=seat).step_response(
-        step_amplitude, 3.0, gains=(p.k1, p.k2)
-    )
+    step = design.closed_loop(system, suspension=seat).step_response(step_amplitude, 3.0, gains=k)
     return row, trans, step
 
 

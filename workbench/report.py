@@ -333,7 +333,7 @@ def table1_rows(comp: Any, design: Design) -> str:
             else "–"
         )
         p95 = f"{r.travel_p95 * 1e3:.2f}" if math.isfinite(r.travel_p95) else "–"
-        gains = f"{r.k1:.0f} | {r.k2:.0f}" if r.point else "– | –"
+        gains = _gain_cells(r.k1, r.k2, r.parameters) if r.point else "– | –"
         c, d = (cs0, ds0) if r.system == "passive" else design.suspension_of(r.system)
         seat = f"{r.parameters.get('cs', c):.0f} | {r.parameters.get('ds', d):.0f}"
         lines.append(
@@ -452,11 +452,23 @@ def front_tables(comp: Any) -> str:
             flag = " (dominated)" if pt.dominated else ""
             fronts += (
                 f"| {pt.point}{flag} | {pt.tfe:.3f} | {pt.travel * 1e3:.2f} | "
-                f"{pt.travel_rms * 1e3:.2f} | {pt.k1:.0f} | {pt.k2:.0f} | {spread} | "
+                f"{pt.travel_rms * 1e3:.2f} | {_gain_cells(pt.k1, pt.k2, pt.parameters)} | "
+                f"{spread} | "
                 f"{_num(pt.damping_min, 3)} | {_ms(pt.delay_margin)} | "
                 f"{_gain(pt.gain_margin)} |\n"
             )
     return fronts
+
+
+def _gain_cells(k1: float | None, k2: float | None, parameters: dict[str, float]) -> str:
+    """The two gain cells of a table row: k1 and k2 (eq. 4.14), or for another controller
+    structure its parameters by name in the first cell (the second "–")."""
+    if k1 is not None and k2 is not None and math.isfinite(k1) and math.isfinite(k2):
+        return f"{k1:.0f} | {k2:.0f}"
+    own = {n: v for n, v in parameters.items() if n not in ("cs", "ds")}
+    if not own:
+        return "– | –"
+    return ", ".join(f"{n} = {v:.4g}" for n, v in own.items()) + " | –"
 
 
 def _lq_text(comp: Any, design: Design) -> str:

@@ -75,11 +75,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     else:
         print(f"{design.name}: Table 1 (travel {design.suspension.travel_kind} |q1 - qs|)")
         for name, r in result["systems"].items():
-            at = (
-                f"  point {r['point']}, k1 {r['k1']:.0f} N/m, k2 {r['k2']:.0f} N s/m"
-                if ("point" in r)
-                else ""
-            )
+            at = ""
+            if "point" in r and r.get("k1") is not None:
+                at = f"  point {r['point']}, k1 {r['k1']:.0f} N/m, k2 {r['k2']:.0f} N s/m"
+            elif "point" in r:  # another controller structure: its parameters
+                named = ", ".join(f"{n} {v:.4g}" for n, v in r.get("parameters", {}).items())
+                at = f"  point {r['point']}, {named}"
             print(f"  {name:<12} TFE {r['tfe']:.3f}  travel {r['travel'] * 1e3:6.2f} mm{at}")
         print(f"report: {result['report']}")
     return 0

@@ -15,7 +15,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from workbench.errors import WorkbenchError
+from workbench.errors import InputError, WorkbenchError
 from workbench.jsonsafe import json_safe
 from workbench.outputs import write_text
 from workbench.studies import load_design
@@ -78,6 +78,12 @@ def _evaluate(design, system: str, gains: list[float] | None) -> tuple[list[dict
         }
         row["status"] = "ok"
         return [{k: json_safe(v) for k, v in row.items()}], None
+    structure = design.system(system).controller
+    if not structure.is_default:  # a varied [<system>.controller]: the pairs do not fit
+        raise InputError(
+            f"the sweep's gains are pairs (k1, k2) of eq. 4.14; the varied design's {system} "
+            f"controller has {list(structure.parameter_names)}: sweep it with job = 'pareto'"
+        )
     ev = design.gain_evaluator(system)(*gains)
     row = {k: json_safe(v) for k, v in ev.to_json().items() if k in EVALUATE_COLUMNS}
     reason = None

@@ -376,6 +376,8 @@ def load_sweep(path: str | Path) -> Sweep:
         raise top.error("job", f"{kind!r}; expected one of {list(JOB_KINDS)}")
     systems = _systems(top, kind)
     gains = _gains(top, kind, systems)
+    if kind == "evaluate":
+        _default_controllers(top, base, systems)
     set_raw = top.get("set", dict, {}, what="a table of design keys and values")
     settings = _flatten(set_raw, "", lambda v: False)
     axes = _axes(top, settings, path)
@@ -465,6 +467,37 @@ def _gains(top: Section, kind: str, systems: list[str]) -> tuple[tuple[float, fl
     if len(set(gains)) != len(gains):
         raise top.error("gains", "a gain pair appears twice")
     return gains
+
+
+def _default_controllers(top: Section, base: dict[str, Any], systems: list[str]) -> None:
+    """An evaluate sweep's gains are pairs (k1, k2) of eq. 4.14: refuse a system of the base
+    design that feeds back other signals or filters them (``[<system>.controller]``;
+    a pareto sweep traces any structure).
+
+    Parameters
+    ----------
+    top : Section
+        The sweep file's top level.
+    base : dict
+        The base design's TOML.
+    systems : list of str
+        The sweep's systems.
+    """
+    for system in systems:
+        sec = base.get(system)
+        ctrl = sec.get("controller") if isinstance(sec, dict) else None
+        if not isinstance(ctrl, dict):
+            continue
+        signals = ctrl.get("signals", ["deflection", "seat_velocity"])
+        if signals != ["deflection", "seat_velocity"] or ctrl.get("filter"):
+            raise top.error(
+                "gains",
+                f"pairs (k1, k2) of eq. 4.14, but the base design's [{system}.controller] "
+                f"feeds back {signals}"
+                + (" with filters" if ctrl.get("filter") else "")
+                + ": an evaluate sweep takes the default controller only; sweep it with "
+                "job = 'pareto', or evaluate it with `workbench evaluate --gains-file`",
+            )
 
 
 def _axes(top: Section, settings: dict[str, Any], path: Path) -> list[Axis]:

@@ -179,6 +179,9 @@ class RobustProblem(TracerDefaults):
                 raise InputError("the scenarios do not share the gains' scaling")
         self.settings = p0.settings
         self.travel_limit = p0.travel_limit
+        #: Decision variables: every parameter of the system's controller (k1, k2 for
+        #: eq. 4.14), shared by the scenarios.
+        self.nv = p0.space.size
         # One mapped function of (ξ, p) is single shooting's; the scenarios of another
         # transcription are stacked, each its own transcription of the gains.
         if not isinstance(p0.transcription, SingleShooting):
@@ -226,13 +229,14 @@ class RobustProblem(TracerDefaults):
         margin_loop = margin[0].with_parametric(sp, max(m.substeps for m in margin))
         f = p0.shooting_function(nlp_loop)  # (ξ, p) -> ([TFE, KS], J): compiled once
         fmap = f.map(S, "thread", min(self.threads, S)) if self.threads > 1 else f.map(S)
-        xi = ca.MX.sym("xi", 2)
-        vals, jacs = fmap(ca.repmat(xi, 1, S), ca.DM(P))  # 2 × S, 2 × 2S
+        nv = self.nv
+        xi = ca.MX.sym("xi", nv)
+        vals, jacs = fmap(ca.repmat(xi, 1, S), ca.DM(P))  # 2 × S, 2 × nv S
         # Rows: TFE of every scenario, then KS travel (m) of every scenario.
         out = ca.vertcat(vals[0, :].T, vals[1, :].T)
-        jac = ca.vertcat(*[jacs[r, 2 * j : 2 * j + 2] for r in (0, 1) for j in range(S)])
+        jac = ca.vertcat(*[jacs[r, nv * j : nv * (j + 1)] for r in (0, 1) for j in range(S)])
         scenarios = ca.Function("robust_scenarios", [xi], [out, jac])
-        self.scenario_metrics = CachedCallback(scenarios, 2, 2 * S, "robust_shooting")
+        self.scenario_metrics = CachedCallback(scenarios, nv, 2 * S, "robust_shooting")
         linear = LinearisedLoop(margin_loop, scenarios=P)
         s = p0.settings
         self.scenario_margins = LoopMargins(
@@ -249,7 +253,7 @@ class RobustProblem(TracerDefaults):
         s, L = self.settings, self.travel_limit
         p0 = self.problems[0]
         S = len(self.problems)
-        xi = ca.MX.sym("xi", 2)
+        xi = ca.MX.sym("xi", self.nv)
         t = ca.MX.sym("t")  # epigraph of the worst TFE (or, for anchor No. 1, travel / L)
         eps = ca.MX.sym("eps")
         mode = ca.MX.sym("mode")  # 1: least worst travel (No. 1); 0: objective s.t. travel <= eps
@@ -340,29 +344,25 @@ class RobustProblem(TracerDefaults):
                 out += [w0[a:b] for a, b in zip(sizes[:-1], sizes[1:], strict=True)]
         return out
 
-    def abscissas(self, k1: float, k2: float) -> np.ndarray:
+    def abscissas(self, *k: float) -> np.ndarray:
         """The loop abscissa α of every scenario at gains (N/m, N s/m), 1/s.
 
         Parameters
         ----------
-        k1 : float
-            Gain k1, N/m.
-        k2 : float
-            Gain k2, N s/m.
+        k : float
+            The controller's parameters (k1 N/m, k2 N s/m of eq. 4.14).
         """
-        return np.array([p.evaluator.abscissa(k1, k2) for p in self.problems])
+        return np.array([p.evaluator.abscissa(*k) for p in self.problems])
 
-    def keeps_margin(self, k1: float, k2: float) -> bool:
+    def keeps_margin(self, *k: float) -> bool:
         """Whether gains (N/m, N s/m) keep the margin rule in every scenario.
 
         Parameters
         ----------
-        k1 : float
-            Gain k1, N/m.
-        k2 : float
-            Gain k2, N s/m.
+        k : float
+            The controller's parameters (k1 N/m, k2 N s/m of eq. 4.14).
         """
-        return all(p.evaluator.keeps_margin(k1, k2) for p in self.problems)
+        return all(p.evaluator.keeps_margin(*k) for p in self.problems)
 
     def solve(
         self, eps: float, xi0: np.ndarray, least_travel: bool = False
@@ -392,32 +392,33 @@ class RobustProblem(TracerDefaults):
         if self._added_metrics is None:
             res = self.solver(
                 x0=[*xi0, t0],
-                lbx=[0.0, 0.0, t_lo],
-                ubx=[1.0, 1.0, t_hi],
+                lbx=[0.0] * self.nv + [t_lo],
+                ubx=[1.0] * self.nv + [t_hi],
                 lbg=-np.inf,
                 ubg=self.ubg,
                 p=[eps, 1.0 if least_travel else 0.0],
             )
         else:  # the scenarios' added variables and their dynamics constraints (= 0)
             added = np.concatenate(self._added_start(xi0))
-            lbw = np.concatenate([tr.lbw[2:] for tr in self.transcribed])
-            ubw = np.concatenate([tr.ubw[2:] for tr in self.transcribed])
+            nv = self.nv
+            lbw = np.concatenate([tr.lbw[nv:] for tr in self.transcribed])
+            ubw = np.concatenate([tr.ubw[nv:] for tr in self.transcribed])
             nd = self.n_dynamics
             res = self.solver(
                 x0=[*xi0, *added, t0],
-                lbx=[0.0, 0.0, *lbw, t_lo],
-                ubx=[1.0, 1.0, *ubw, t_hi],
+                lbx=[0.0] * nv + [*lbw, t_lo],
+                ubx=[1.0] * nv + [*ubw, t_hi],
                 lbg=[0.0] * nd + [-np.inf] * (len(self.ubg) - nd),
                 ubg=self.ubg,
                 p=[eps, 1.0 if least_travel else 0.0],
             )
         st = self.solver.stats()
-        xi = np.clip(np.asarray(res["x"]).ravel()[:2], 0.0, 1.0)
+        xi = np.clip(np.asarray(res["x"]).ravel()[: self.nv], 0.0, 1.0)
         _, ks = self.metrics(xi)
         return xi, int(st.get("iter_count", 0)), float(np.max(ks))
 
     # -- the exact model of every scenario ------------------------------------------------
-    def evaluate(self, k1: float, k2: float) -> _Answer:
+    def evaluate(self, *k: float) -> _Answer:
         """Gains (N/m, N s/m) on the exact model of every scenario.
 
         One scenario after the other: the exact models build their CasADi functions on
@@ -425,20 +426,23 @@ class RobustProblem(TracerDefaults):
 
         Parameters
         ----------
-        k1 : float
-            Gain k1, N/m.
-        k2 : float
-            Gain k2, N s/m.
+        k : float
+            The controller's parameters: k1 (N/m), k2 (N s/m) of eq. 4.14, or another
+            structure's in its ``parameter_names`` order.
         """
-        evs = tuple(p.evaluate(k1, k2) for p in self.problems)
+        k = tuple(float(v) for v in k)
+        if self.problems[0].space.names == ("k1", "k2"):
+            evs = tuple(p.evaluate(*k) for p in self.problems)
+        else:
+            evs = tuple(p.evaluate_theta(np.array(k)) for p in self.problems)
         self.evaluations += len(evs)
         statuses = {e.status for e in evs}
         status = next(s for s in ("unstable", "margin", "ok") if s in statuses)
         if status == "unstable":
-            return _Answer((k1, k2), evs, math.nan, math.nan, status)
+            return _Answer(k, evs, math.nan, math.nan, status)
         tfes = [e.tfe for e in evs]
         obj = max(tfes) if self.objective == "worst" else float(np.mean(tfes))
-        return _Answer((k1, k2), evs, obj, max(e.travel for e in evs), status)
+        return _Answer(k, evs, obj, max(e.travel for e in evs), status)
 
     def random_starts(self, count: int, rng: np.random.Generator) -> list[np.ndarray]:
         """Seeded uniform starts in the scaled box that keep the margin in every scenario.
@@ -453,9 +457,9 @@ class RobustProblem(TracerDefaults):
         out: list[np.ndarray] = []
         p0 = self.problems[0]
         for _ in range(50 * count):
-            xi = rng.uniform(0.0, 1.0, 2)
+            xi = rng.uniform(0.0, 1.0, self.nv)
             k = p0.gains(xi)
-            if self.keeps_margin(k[0], k[1]):
+            if self.keeps_margin(*k):
                 out.append(xi)
                 if len(out) == count:
                     break
@@ -469,8 +473,7 @@ class RobustProblem(TracerDefaults):
         target = eps * (1 - TRAVEL_TOL / 2)
         p0 = self.problems[0]
         for xi0 in starts:
-            k0 = p0.gains(xi0)
-            start = self.evaluate(float(k0[0]), float(k0[1]))
+            start = self.evaluate(*p0.gains(xi0))
             if start.status == "ok" and (least_travel or start.travel <= eps):
                 # The start competes too: the NLP's answer is kept only where it is better.
                 key = start.travel if least_travel else start.objective
@@ -481,8 +484,7 @@ class RobustProblem(TracerDefaults):
             for _ in range(self.settings.corrections + 1):
                 xi, it, ks = self.solve(eps_nlp, xi0, least_travel)
                 iters += it
-                k = p0.gains(xi)
-                ans = self.evaluate(float(k[0]), float(k[1]))
+                ans = self.evaluate(*p0.gains(xi))
                 if ans.status == "unstable" or least_travel:
                     break
                 gap = ks - ans.travel
@@ -550,12 +552,17 @@ class RobustProblem(TracerDefaults):
     ) -> RobustPoint:
         """The point of an answer, reported as a progress line (the tracer's ``record``)."""
         seconds = time.perf_counter() - t0
-        point = RobustPoint.of(no, eps, ans, iters, seconds)
+        point = RobustPoint.of(no, eps, ans, iters, seconds, self.problems[0].space.names)
         self.progress(
             f"  robust {self.system} point {no}/{self.settings.points}: ε {eps * 1e3:.2f} mm -> "
             + (
                 f"{self.objective} TFE {point.objective:.3f}, worst travel "
-                f"{point.travel * 1e3:.2f} mm, k1 {point.k1:.0f} N/m, k2 {point.k2:.0f} N s/m"
+                f"{point.travel * 1e3:.2f} mm, "
+                + (
+                    f"k1 {point.k1:.0f} N/m, k2 {point.k2:.0f} N s/m"
+                    if tuple(point.parameters) == ("k1", "k2")
+                    else ", ".join(f"{n} {v:.4g}" for n, v in point.parameters.items())
+                )
                 if point.status == "optimal"
                 else point.status
             )
@@ -646,7 +653,7 @@ class RobustProblem(TracerDefaults):
             )
             iters += it
             if own is not None:
-                starts.append(p0.scaled([own[0].k1, own[0].k2]))
+                starts.append(p0.scaled(p.theta_of(own[0])))
         return starts, iters
 
     def trace(self) -> RobustFront:

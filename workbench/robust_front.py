@@ -8,7 +8,7 @@ exact numbers, a :class:`RobustFront` the points and how they were traced.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -117,6 +117,9 @@ class RobustPoint:
         The travel bound ε, m.
     nlp_iterations, seconds
         Ipopt iterations over all starts and corrections, and wall time.
+    parameters
+        Every decision variable by name (``k1``, ``k2`` for eq. 4.14; another
+        controller structure's parameters, ``k1``, ``k2`` then NaN).
     """
 
     point: int
@@ -131,13 +134,22 @@ class RobustPoint:
     epsilon: float
     nlp_iterations: int = 0
     seconds: float = 0.0
+    parameters: dict[str, float] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """Plain dict, NaN as ``None`` (:func:`workbench.jsonsafe.json_safe`)."""
         return json_safe(asdict(self))
 
     @classmethod
-    def of(cls, no: int, eps: float, ans: Any, iters: int, seconds: float) -> RobustPoint:
+    def of(
+        cls,
+        no: int,
+        eps: float,
+        ans: Any,
+        iters: int,
+        seconds: float,
+        names: tuple[str, ...] = ("k1", "k2"),
+    ) -> RobustPoint:
         """The point of a robust answer (``"infeasible"`` without one).
 
         Parameters
@@ -153,6 +165,8 @@ class RobustPoint:
             Ipopt iterations over all starts and corrections.
         seconds : float
             Wall time, s.
+        names : tuple of str
+            The decision variables' names, in the order of the answer's ``k``.
 
         Returns
         -------
@@ -163,10 +177,11 @@ class RobustPoint:
             nan = math.nan
             return cls(no, nan, nan, nan, nan, (), (), (), "infeasible", eps, iters, seconds)
         evs = ans.evaluations
+        default = tuple(names) == ("k1", "k2")
         return cls(
             no,
-            ans.k[0],
-            ans.k[1],
+            ans.k[0] if default else math.nan,
+            ans.k[1] if default else math.nan,
             ans.objective,
             ans.travel,
             tuple(e.tfe for e in evs),
@@ -176,6 +191,7 @@ class RobustPoint:
             eps,
             iters,
             seconds,
+            dict(zip(names, (float(v) for v in ans.k), strict=True)),
         )
 
 

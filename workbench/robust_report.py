@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -54,10 +55,11 @@ def _robust_rows(front: RobustFront) -> list[str]:
         cells = " | ".join(
             f"{t:.3f} / {s * 1e3:.2f}" for t, s in zip(p.tfe, p.travels, strict=True)
         )
-        rows.append(
-            f"| {p.point} | {p.k1:.0f} | {p.k2:.0f} | {p.objective:.3f} | "
-            f"{p.travel * 1e3:.2f} | {cells} |"
-        )
+        if math.isfinite(p.k1) and math.isfinite(p.k2):
+            gains = f"{p.k1:.0f} | {p.k2:.0f}"
+        else:  # another controller structure: its parameters in the first cell
+            gains = ", ".join(f"{n} = {v:.4g}" for n, v in p.parameters.items()) + " | –"
+        rows.append(f"| {p.point} | {gains} | {p.objective:.3f} | {p.travel * 1e3:.2f} | {cells} |")
     return rows
 
 

@@ -129,9 +129,11 @@ def cmd_pareto(args: argparse.Namespace) -> int:
     if args.check_grid is not None and args.check_random is not None:
         raise InputError("give --check-grid or --check-random, not both")
     if getattr(args, "robust", None):
-        if args.check_grid is not None or args.check_random is not None:
+        if args.check_grid is not None:
+            raise InputError("--check-grid checks one design's front: it does not go with --robust")
+        if args.check_random is not None:
             raise InputError(
-                "--check-grid and --check-random check one design's front: not with --robust"
+                "--check-random checks one design's front: it does not go with --robust"
             )
         if args.idealisations:
             raise InputError("--idealisations traces one design's fronts: not with --robust")

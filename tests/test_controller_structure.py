@@ -14,9 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -369,7 +366,7 @@ def test_bounds_of_the_parameters_in_design_bounds(tmp_path):
         ('signals = ["seat_velocity", "deflection"]', "", "--gains", "--gains=K1,K2 is for"),
     ],
 )
-def test_bad_input_is_named_with_exit_2(tmp_path, controller, bounds, gains, message):
+def test_bad_input_is_named_with_exit_2(tmp_path, capsys, controller, bounds, gains, message):
     text = small_design(tmp_path).read_text() + f"\n[ideal.controller]\n{controller}\n"
     if bounds:
         text = text.replace(
@@ -377,21 +374,64 @@ def test_bad_input_is_named_with_exit_2(tmp_path, controller, bounds, gains, mes
         )
     design = tmp_path / "bad.toml"
     design.write_text(text)
-    args = [sys.executable, "-m", "workbench", "evaluate", str(design), "--system", "ideal"]
+    args = ["evaluate", str(design), "--system", "ideal"]
     if gains == "--gains":
         args.append("--gains=-3000,-1500")
     else:
         path = tmp_path / "g.csv"
         path.write_text(gains or "k1,k2\n-3000,-1500\n")
         args += ["--gains-file", str(path)]
-    proc = subprocess.run(args, capture_output=True, text=True, cwd=REPO, env=_env())
-    assert proc.returncode == 2, proc.stderr
-    assert message in proc.stderr
-    assert "Traceback" not in proc.stderr
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
 
 
-def _env():
-    return dict(os.environ, PYTHONPATH=str(REPO))
+def test_check_grid_is_refused_for_more_than_two_variables(tmp_path, capsys):
+    design = small_design(
+        tmp_path,
+        '\n[ideal.controller]\nsignals = ["deflection", "seat_velocity", "seat_acceleration"]\n',
+    )
+    assert main(["pareto", str(design), "--system", "ideal", "--check-grid", "5"]) == 2
+    err = capsys.readouterr().err
+    assert "varies 3 decision variables" in err and "--check-random" in err
+
+
+def test_four_signals_started_from_the_two_gain_answer_never_end_worse(tmp_path):
+    """The issue's "contains it": on AT1x (a 12 s record, 2 s transient: a short window of
+    the design's 130 s, for the suite's time), the semi-active seat with four signals
+    (deflection, seat velocity, relative velocity, seat acceleration), each ε-point started
+    from the 2-gain front's answer at that ε (the extra gains zero), ends no worse in exact
+    TFE at no more travel. Measured: 0.8988 against 0.9165 at ε = 8 mm (−1.9 %)."""
+    from workbench.studies import load_design
+
+    text = AT1X.read_text().replace('"../data/', f'"{REPO}/data/')
+    text = text.replace("duration = 130.0", "duration = 12.0")
+    text = text.replace("transient = 10.0", "transient = 2.0")
+    text = text.replace("[pareto]\n", "[pareto]\nspread_seeds = 1\n")
+    four = text.replace(
+        "[active]\n",
+        '[semi-active.controller]\nsignals = ["deflection", "seat_velocity", '
+        '"relative_velocity", "seat_acceleration"]\n\n[active]\n',
+        1,
+    )
+    (tmp_path / "two.toml").write_text(text)
+    (tmp_path / "four.toml").write_text(four)
+    two = load_design(tmp_path / "two.toml").pareto_problem("semi-active")
+    p4 = load_design(tmp_path / "four.toml").pareto_problem("semi-active")
+    assert p4.space.names == (
+        "k_deflection",
+        "k_seat_velocity",
+        "k_relative_velocity",
+        "k_seat_acceleration",
+    )
+    eps = 0.008
+    (point,) = two.trace("semi-active", epsilons=[eps]).points
+    assert point.status == "optimal"
+    ans, _ = p4.solve_at(eps, [p4.scaled(np.array([point.k1, point.k2, 0.0, 0.0]))])
+    assert ans is not None and ans.status == "ok"
+    assert ans.travel <= eps
+    assert ans.tfe <= point.tfe
+    assert set(ans.parameters) == set(p4.space.names)
 
 
 def test_linearised_margins_of_a_dynamic_controller_match_the_simulated_step():

@@ -1,7 +1,7 @@
 """The controller's structure: which signals it feeds back, and through which filters.
 
 A controlled system's ``controller`` table (``[semi-active.controller]``, …) chooses the
-signals of the primary controller's desired force (docs/science.md §11)
+signals of the primary controller's desired force (docs/science.md §4)
 
     F_a = Σ_s k_s · y_s,        y_s the signal s, or its low-pass filtered value,
 

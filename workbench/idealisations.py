@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -141,13 +142,13 @@ def write_variants(design: Design, system: str, fronts: dict[str, Front], out: P
     """
     out.mkdir(parents=True, exist_ok=True)
     evaluator = design.gain_evaluator(system)
+    names = design.system(system).controller.parameter_names
     in_real = {}
     for name, fr in fronts.items():
         ok = [p for p in fr.points if p.status == "optimal"]
-        if ok:
-            in_real[name] = {"point": ok[-1].point} | evaluator(
-                ok[-1].k1, ok[-1].k2, margins=True
-            ).to_json()
+        if ok:  # the controller's parameters (k1, k2 for eq. 4.14) of the softest point
+            k = [ok[-1].parameters.get(n, getattr(ok[-1], n, math.nan)) for n in names]
+            in_real[name] = {"point": ok[-1].point} | evaluator(*k, margins=True).to_json()
     doc = {
         "design": design.name,
         "system": system,

@@ -288,7 +288,12 @@ def _print_front(
     units = problem.space.units()
     for p in front.points:
         if p.status == "optimal":
-            named = "  ".join(f"{k} {v:>9.0f} {units[k]}" for k, v in p.parameters.items())
+            named = "  ".join(
+                f"{k} {v:>9.0f} {units[k]}"
+                if k in ("k1", "k2", "cs", "ds")
+                else f"{k} {v:>9.4g} {units[k]}"
+                for k, v in p.parameters.items()
+            )
             print(f"  {p.point:>2}  TFE {p.tfe:.3f}  travel {p.travel * 1e3:6.2f} mm  {named}")
         else:
             print(f"  {p.point:>2}  {p.status}")

@@ -467,3 +467,45 @@ def test_linearised_margins_of_a_dynamic_controller_match_the_simulated_step():
     z_lin = np.sort_complex(LinearisedLoop(loop).eigenvalues(theta))
     assert z_sim.size == z_lin.size == 3 + 1 + 3
     assert np.abs(z_sim - z_lin).max() < 1e-7
+
+
+def test_an_evaluate_sweep_refuses_another_structure_by_name(tmp_path):
+    from workbench.sweep import load_sweep
+
+    design = small_design(
+        tmp_path, '\n[ideal.controller]\nsignals = ["deflection", "relative_velocity"]\n'
+    )
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(
+        f'design = "{design.name}"\njob = "evaluate"\nsystems = ["ideal"]\n'
+        "gains = [[-3000.0, -1500.0]]\n"
+        '[vary]\n"body.occupant_mass" = [70.0, 90.0]\n'
+    )
+    with pytest.raises(InputError, match=r"\[ideal.controller\] feeds back"):
+        load_sweep(sweep)
+
+
+def test_the_robust_front_takes_every_parameter(tmp_path):
+    """pareto --robust on a filtered structure: one NLP over the three parameters, shared by
+    both occupants; every point keeps the margin in both and carries its parameters."""
+    from workbench.robust import RobustProblem
+    from workbench.studies import load_design
+
+    design = load_design(
+        small_design(
+            tmp_path,
+            '\n[ideal.controller]\nsignals = ["deflection", "seat_velocity"]\n'
+            "filter = { seat_velocity = { order = 1 } }\n",
+        )
+    )
+    problem = RobustProblem(design, "ideal", (70.0, 100.0), points=2, starts=1)
+    assert problem.nv == 3
+    front = problem.trace()
+    ok = [p for p in front.points if p.status == "optimal"]
+    assert ok
+    for p in ok:
+        assert set(p.parameters) == {"k_deflection", "k_seat_velocity", "f_seat_velocity"}
+        assert math.isnan(p.k1)
+        theta = np.array(list(p.parameters.values()))
+        assert all(q.evaluator.keeps_margin(*theta) for q in problem.problems)
+        assert max(p.travels) <= problem.travel_limit

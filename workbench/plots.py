@@ -393,8 +393,12 @@ def gains_figure(front, title: str) -> Figure:
     no = [p.point for p in pts]
     for j, (a, name) in enumerate(zip(axes[0], names, strict=True)):
         values = [p.parameters.get(name, getattr(p, name, math.nan)) for p in pts]
-        a.plot(no, [v / 1e3 for v in values], "o-", color=f"C{j}")
-        a.set_ylabel(labels.get(name, name))
+        # another controller structure's gains in k (units of the gain), its filters'
+        # corners (Hz) and dampings (–) as they are
+        scale = 1.0 if name.startswith(("f_", "zeta_")) else 1e3
+        a.plot(no, [v / scale for v in values], "o-", color=f"C{j}")
+        default = f"{name}, Hz" if name.startswith("f_") else f"{name} / 1e3"
+        a.set_ylabel(labels.get(name, name if name.startswith("zeta_") else default))
         a.set_xlabel("Pareto point No.")
         a.set_xticks(range(1, max(no, default=1) + 1))
         a.grid(alpha=0.3)

@@ -378,6 +378,16 @@ class DesignSpace:
             return [np.array([0.98]), np.array([0.5])]
         return [np.array([0.98] * nd), np.array([0.98, 0.5] + [0.98] * (nd - 2))]
 
+    def reference(self) -> np.ndarray:
+        """A decision vector that excites every state (multiple shooting's state scales):
+        each gain −c (the size of the suspension, its sinh scale c) within its bounds, the
+        other variables at their upper bounds (the filters' corners high)."""
+        v = np.array(self.upper, dtype=float)
+        c = np.array(self.gain_scale[: self.n_gains], dtype=float)
+        lo, hi = np.array(self.lower[: self.n_gains]), np.array(self.upper[: self.n_gains])
+        v[: self.n_gains] = np.clip(-c, lo, hi)
+        return v
+
     def _structure_corners(self) -> list[np.ndarray]:
         """:meth:`corners` of another controller structure: the gain on the deflection
         (if fed back) most negative, the next gain at low, mid and high ξ, every other

@@ -300,7 +300,7 @@ class MultipleShooting:
         problem : ParetoProblem
             The problem (see :meth:`Transcription.build`).
         xi : casadi.MX
-            The scaled gains ξ (two).
+            The scaled decision variables ξ.
 
         Returns
         -------
@@ -315,7 +315,10 @@ class MultipleShooting:
         x0 = loop.initial_state()
         # State scales from a run at gains of the size of the suspension itself
         # (k = −(c_s, d_s)): every state, the element's force included, is excited.
-        ref = state_trajectory(loop, W, -problem.gain_scale, bounds)
+        ref_k = -problem.gain_scale if problem.space.names[:2] == ("k1", "k2") else None
+        if ref_k is None:  # another structure: its gains −c, its filters' corners high
+            ref_k = problem.space.reference()[: loop.n_gains]
+        ref = state_trajectory(loop, W, ref_k, bounds)
         scale = np.maximum(np.abs(ref).max(axis=0), 1e-6)
         S = [ca.MX.sym(f"S{j}", nst) for j in range(1, m)]
         starts = [ca.DM(x0)] + [ca.DM(scale) * Sj for Sj in S]
@@ -338,8 +341,8 @@ class MultipleShooting:
         return Transcribed(
             xi,
             S,
-            [0.0, 0.0] + [-np.inf] * (nst * (m - 1)),
-            [1.0, 1.0] + [np.inf] * (nst * (m - 1)),
+            [0.0] * problem.space.size + [-np.inf] * (nst * (m - 1)),
+            [1.0] * problem.space.size + [np.inf] * (nst * (m - 1)),
             [ca.vertcat(*gaps)],
             tfe,
             ks,

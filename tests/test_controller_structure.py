@@ -23,6 +23,7 @@ import scipy.linalg
 from workbench.actuators.ideal import IdealActuator
 from workbench.cli import main
 from workbench.closed_loop import ClosedLoop
+from workbench.compensator import Compensator
 from workbench.controller import ControlStrategy, VelocitySensor
 from workbench.controller_structure import ControllerStructure
 from workbench.errors import InputError
@@ -97,9 +98,16 @@ def zoh_filter(order: int, f: float, zeta: float, T: float):
     return E[:n, :n], E[:n, n:], C
 
 
-def reference_run(signals, gains, filters=None, rate=FS):
-    """The independent simulation: rows seat_acc, deflection and the desired force."""
+def reference_run(signals, gains, filters=None, rate=FS, comp=None):
+    """The independent simulation: rows seat_acc, deflection and the desired force.
+
+    ``comp``: ``(signal, sections)``, each section ``(order, f, zeta, k, kd)``: the
+    compensator's parallel sections, each the unit-DC low-pass of ``zoh_filter`` driven
+    by the raw signal, its output k y_lp (+ kd 2ζ/ω ẏ_lp, the band-pass, for order 2)."""
     filters = filters or {}
+    sections = [] if comp is None else comp[1]
+    smats = [zoh_filter(o, f, z, 1.0 / rate) for o, f, z, _, _ in sections]
+    sst = [np.zeros((m[0].shape[0], 1)) for m in smats]
     h, d = 1.0 / FS, int(round(FS / rate))
     wa = 2 * math.pi * FC
     # Z = [q1, q̇1, F_mass, qs, q̇s, dqs, dq̇s, u]: the base linear within the sample, u held
@@ -135,6 +143,12 @@ def reference_run(signals, gains, filters=None, rate=FS):
                     zst[s] = Ad @ zst[s] + Bd * v
                     v = float((C @ zst[s])[0, 0])
                 f += k * v
+            for j, (o, fc, zc, kc, kdc) in enumerate(sections):
+                Ad, Bd, _ = smats[j]
+                sst[j] = Ad @ sst[j] + Bd * y[comp[0]]
+                f += kc * sst[j][0, 0]
+                if o == 2:
+                    f += kdc * 2 * zc / (2 * math.pi * fc) * sst[j][1, 0]
             u_now = f
             fdes[i] = f
         held.append(u_now)
@@ -187,6 +201,72 @@ def _compare(signals, filters, gains, rate):
 @pytest.mark.parametrize("signals,filters,gains", CASES)
 def test_structure_matches_independent_simulation(signals, filters, gains):
     _compare(signals, filters, gains, FS)
+
+
+COMPENSATED = [
+    # order 3 on the seat velocity (a pair and a first-order section), beside a filter
+    (
+        ("deflection", "seat_velocity"),
+        {"deflection": (1, 9.0, None)},
+        [-4000.0, -600.0],
+        ("seat_velocity", [(2, 3.0, 0.5, -500.0, 300.0), (1, 20.0, None, -200.0, None)]),
+    ),
+    # order 2 on the deflection, ζ just above 1 (the exponential's Taylor branch near 1)
+    (
+        ("deflection", "seat_acceleration"),
+        {},
+        [-3000.0, -10.0],
+        ("deflection", [(2, 5.0, 1.00001, 2000.0, -1500.0)]),
+    ),
+]
+
+
+@pytest.mark.parametrize("signals,filters,gains,comp", COMPENSATED)
+def test_a_compensator_matches_independent_simulation(signals, filters, gains, comp):
+    signal, sections = comp
+    order = sum(sec[0] for sec in sections)
+    structure = ControllerStructure(
+        signals,
+        tuple((s, o) for s, (o, _, _) in filters.items()),
+        Compensator(signal, order),
+    )
+    named = dict(zip(structure.signed_names, gains, strict=False))
+    for s, (o, f, z) in filters.items():
+        named[f"f_{s}"] = f
+        if o == 2:
+            named[f"zeta_{s}"] = z
+    for i, (o, f, z, k, kd) in enumerate(sections, 1):
+        named |= {f"f_c{i}": f, f"k_c{i}": k}
+        if o == 2:
+            named |= {f"zeta_c{i}": z, f"kd_c{i}": kd}
+    assert set(named) == set(structure.parameter_names)
+    theta = [named[n] for n in structure.parameter_names]
+    rows = workbench_run(structure, theta)
+    acc, _, fdes = reference_run(signals, gains, filters, FS, comp)
+    assert np.abs(rows["seat_acc"] - acc).max() <= 1e-9 * np.abs(acc).max()
+    assert np.abs(rows["force_desired"] - fdes).max() <= 1e-9 * np.abs(fdes).max()
+
+
+def test_compensator_names_and_refusals():
+    s = ControllerStructure(("deflection", "seat_velocity"), (), Compensator("seat_velocity", 3))
+    assert s.parameter_names == (
+        "k_deflection",
+        "k_seat_velocity",
+        "k_c1",
+        "kd_c1",
+        "k_c2",
+        "f_c1",
+        "zeta_c1",
+        "f_c2",
+    )
+    assert s.n_states == 3 and s.units()["kd_c1"] == "N s/m"
+    assert s.default_bounds((-3e5, 5e4), (-1e5, 1e4), 500.0)["k_c2"] == (-1e5, 1e4)
+    with pytest.raises(InputError, match="cannot carry it"):
+        s.default_bounds((-3e5, 5e4), (-1e5, 1e4), 2.0)
+    with pytest.raises(InputError, match="'seat_velocity' is not fed back"):
+        ControllerStructure(("deflection",), (), Compensator("seat_velocity", 2))
+    with pytest.raises(InputError, match="order = 9"):
+        Compensator("deflection", 9)
 
 
 def test_filter_states_held_between_controller_samples():
@@ -435,8 +515,8 @@ def test_four_signals_started_from_the_two_gain_answer_never_end_worse(tmp_path)
 
 
 def test_linearised_margins_of_a_dynamic_controller_match_the_simulated_step():
-    """The sampled loop's matrix with filter states and the acting command (the seat's
-    acceleration) has the eigenvalues of the simulated step's Jacobian at rest (RK4 with
+    """The sampled loop's matrix with filter and compensator states and the acting command
+    (the seat's acceleration) has the eigenvalues of the simulated step's Jacobian at rest (RK4 with
     20 substeps against the exact hold: to 1e-7)."""
     import casadi as ca
 
@@ -445,8 +525,21 @@ def test_linearised_margins_of_a_dynamic_controller_match_the_simulated_step():
     structure = ControllerStructure(
         ("deflection", "seat_velocity", "seat_acceleration"),
         (("seat_velocity", 2), ("seat_acceleration", 1)),
+        Compensator("deflection", 2),
     )
-    theta = np.array([-4000.0, -900.0, -15.0, 12.0, 0.6, 30.0])
+    named = {
+        "k_deflection": -4000.0,
+        "k_seat_velocity": -900.0,
+        "k_seat_acceleration": -15.0,
+        "k_c1": 1500.0,
+        "kd_c1": -800.0,
+        "f_seat_velocity": 12.0,
+        "zeta_seat_velocity": 0.6,
+        "f_seat_acceleration": 30.0,
+        "f_c1": 4.0,
+        "zeta_c1": 0.4,
+    }
+    theta = np.array([named[n] for n in structure.parameter_names])
     loop = ClosedLoop(
         one_dof(),
         FS,
@@ -465,7 +558,7 @@ def test_linearised_margins_of_a_dynamic_controller_match_the_simulated_step():
     J = ca.Function("J", [x], [ca.jacobian(step(x, w, w, ca.DM(theta))[0][:nf], x[:nf])])
     z_sim = np.sort_complex(np.linalg.eigvals(np.array(J(loop.initial_state()))))
     z_lin = np.sort_complex(LinearisedLoop(loop).eigenvalues(theta))
-    assert z_sim.size == z_lin.size == 3 + 1 + 3
+    assert z_sim.size == z_lin.size == 3 + 1 + 3 + 2
     assert np.abs(z_sim - z_lin).max() < 1e-7
 
 

@@ -48,6 +48,7 @@ from typing import Any
 
 import casadi as ca
 
+from workbench.compensator import MAX_ORDER, Compensator, section_matrices
 from workbench.errors import InputError
 from workbench.limits import MAX_GAIN
 from workbench.tomlfile import Section
@@ -81,8 +82,6 @@ ACCELERATION_GAIN_BOUNDS: tuple[float, float] = (-1000.0, 1000.0)
 FILTER_MIN_HZ = 0.5
 #: Default bounds of a second-order filter's damping ratio, –.
 ZETA_BOUNDS: tuple[float, float] = (0.2, 2.0)
-#: Below this |q²| the order-2 exponential uses its Taylor series (ζ near 1).
-_TAYLOR = 1e-4
 
 
 @dataclass(frozen=True)
@@ -95,10 +94,14 @@ class ControllerStructure:
         Names from :data:`SIGNALS`, each once (default the paper's pair).
     filters
         ``((signal, order), ...)``: a low-pass of order 1 or 2 on fed-back signals.
+    compensator
+        A dynamic compensator on one fed-back signal (:mod:`workbench.compensator`), or
+        ``None``.
     """
 
     signals: tuple[str, ...] = DEFAULT_SIGNALS
     filters: tuple[tuple[str, int], ...] = ()
+    compensator: Compensator | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "signals", tuple(self.signals))
@@ -123,12 +126,18 @@ class ControllerStructure:
         object.__setattr__(
             self, "filters", tuple((s, int(orders[s])) for s in self.signals if s in orders)
         )
+        c = self.compensator
+        if c is not None and c.signal not in self.signals:
+            raise InputError(
+                f"controller compensator: {c.signal!r} is not fed back (signals = "
+                f"{list(self.signals)}); a compensator needs its signal in signals"
+            )
 
     # -- what it is --------------------------------------------------------------------
     @property
     def is_default(self) -> bool:
-        """The paper's F_a = k1 (q1 − qs) + k2 q̇1 (eq. 4.14), no filter."""
-        return self.signals == DEFAULT_SIGNALS and not self.filters
+        """The paper's F_a = k1 (q1 − qs) + k2 q̇1 (eq. 4.14), no filter, no compensator."""
+        return self.signals == DEFAULT_SIGNALS and not self.filters and self.compensator is None
 
     @property
     def gain_names(self) -> tuple[str, ...]:
@@ -138,13 +147,23 @@ class ControllerStructure:
         return tuple(f"k_{s}" for s in self.signals)
 
     @property
+    def signed_names(self) -> tuple[str, ...]:
+        """The parameters of either sign (the gains, then the compensator's gains), first
+        in :attr:`parameter_names`: the NLP maps them by sinh, the rest on log scales."""
+        comp = () if self.compensator is None else self.compensator.parameter_names
+        return self.gain_names + tuple(n for n in comp if n.startswith(("k_", "kd_")))
+
+    @property
     def parameter_names(self) -> tuple[str, ...]:
-        """Every parameter in order: the gains, then ``f_<s>`` (and ``zeta_<s>``) per filter."""
-        names = list(self.gain_names)
+        """Every parameter in order: the gains, the compensator's gains, then ``f_<s>``
+        (and ``zeta_<s>``) per filter, then the compensator's frequencies and dampings."""
+        names = list(self.signed_names)
         for s, order in self.filters:
             names.append(f"f_{s}")
             if order == 2:
                 names.append(f"zeta_{s}")
+        if self.compensator is not None:
+            names += [n for n in self.compensator.parameter_names if n not in names]
         return tuple(names)
 
     @property
@@ -159,8 +178,9 @@ class ControllerStructure:
 
     @property
     def n_states(self) -> int:
-        """The controller's states: the filters' orders summed."""
-        return sum(order for _, order in self.filters)
+        """The controller's states: the filters' orders summed, and the compensator's."""
+        comp = 0 if self.compensator is None else self.compensator.order
+        return sum(order for _, order in self.filters) + comp
 
     def units(self) -> dict[str, str]:
         """``{parameter: unit}`` (gains by signal, ``Hz`` for corners, ``–`` for dampings)."""
@@ -169,6 +189,8 @@ class ControllerStructure:
             out[f"f_{s}"] = "Hz"
             if order == 2:
                 out[f"zeta_{s}"] = "-"
+        if self.compensator is not None:
+            out |= self.compensator.units(SIGNAL_UNITS[self.compensator.signal][1])
         return out
 
     def uses(self, signal: str) -> bool:
@@ -199,7 +221,20 @@ class ControllerStructure:
             The system's bounds of k2, N s/m.
         rate
             The controller's rate, Hz.
+
+        Raises
+        ------
+        InputError
+            A filter or compensator at a rate that cannot carry it (rate / 4 ≤
+            :data:`FILTER_MIN_HZ`).
         """
+        if self.compensator is not None:
+            self.compensator.check_rate(rate, FILTER_MIN_HZ)
+        if self.filters and rate / 4 <= FILTER_MIN_HZ:
+            raise InputError(
+                f"controller filter: the controller's rate {rate:g} Hz cannot carry a filter "
+                f"(its corner lies in [{FILTER_MIN_HZ:g}, rate / 4] Hz, empty at this rate)"
+            )
         by_unit = {"N/m": k1_bounds, "N s/m": k2_bounds, "N s2/m": ACCELERATION_GAIN_BOUNDS}
         units = self.units()
         out: dict[str, tuple[float, float]] = {}
@@ -218,6 +253,9 @@ class ControllerStructure:
         return {
             "signals": list(self.signals),
             "filter": {s: {"order": order} for s, order in self.filters},
+            "compensator": None
+            if self.compensator is None
+            else {"signal": self.compensator.signal, "order": self.compensator.order},
             "parameters": list(self.parameter_names),
             "units": self.units(),
         }
@@ -241,18 +279,11 @@ class ControllerStructure:
         """
         names = self.parameter_names
         out = []
-        T = float(period)
         for s, order in self.filters:
-            w = 2 * math.pi * theta[names.index(f"f_{s}")]
-            if order == 1:
-                a = ca.exp(-w * T)
-                out.append((a, 1 - a, ca.DM(1.0)))
-                continue
-            zeta = theta[names.index(f"zeta_{s}")]
-            Ad = _companion_expm(w, zeta, T)
-            b0 = -2 * zeta * w * Ad[0, 1] - (Ad[1, 1] - 1)
-            b1 = w**2 * Ad[0, 1]
-            out.append((Ad, ca.vertcat(b0, b1), ca.horzcat(1.0, 0.0)))
+            f = theta[names.index(f"f_{s}")]
+            zeta = theta[names.index(f"zeta_{s}")] if order == 2 else None
+            Ad, Bd = section_matrices(order, f, zeta, period)
+            out.append((Ad, Bd, ca.DM(1.0) if order == 1 else ca.horzcat(1.0, 0.0)))
         return out
 
     def command_force(
@@ -294,28 +325,15 @@ class ControllerStructure:
                 y = (C @ zn)[0] if order == 2 else zn[0]
             term = theta[i] * y
             fa = term if i == 0 else fa + term
+        c = self.compensator
+        if c is not None:  # driven by its signal as measured (before its filter)
+            names = self.parameter_names
+            named = {n: theta[names.index(n)] for n in c.parameter_names}
+            fc, zc = c.force(values[c.signal], z[at : at + c.order], named, period)
+            fa = fa + fc
+            parts.append(zc)
         z_next = ca.vertcat(*parts) if parts else ca.SX.zeros(0, 1)
         return fa, z_next
-
-
-def _companion_expm(w: Any, zeta: Any, T: float) -> Any:
-    """e^{A T} of A = [[0, 1], [−ω², −2ζω]] (closed form, differentiable in ω and ζ)."""
-    s = -zeta * w * T
-    x = (w * T) ** 2 * (zeta**2 - 1)  # q², negative for ζ < 1
-    r = ca.sqrt(ca.fmax(ca.fabs(x), 1e-30))
-    taylor_c = 1 + x / 2 + x**2 / 24 + x**3 / 720
-    taylor_s = 1 + x / 6 + x**2 / 120 + x**3 / 5040
-    c = ca.if_else(ca.fabs(x) < _TAYLOR, taylor_c, ca.if_else(x > 0, ca.cosh(r), ca.cos(r)))
-    sq = ca.if_else(
-        ca.fabs(x) < _TAYLOR, taylor_s, ca.if_else(x > 0, ca.sinh(r) / r, ca.sin(r) / r)
-    )
-    e = ca.exp(s)
-    # M − s I = [[−s, T], [−ω²T, −2ζωT − s]] = [[ζωT, T], [−ω²T, −ζωT]]
-    a00 = e * (c + sq * zeta * w * T)
-    a01 = e * sq * T
-    a10 = -e * sq * w**2 * T
-    a11 = e * (c - sq * zeta * w * T)
-    return ca.vertcat(ca.horzcat(a00, a01), ca.horzcat(a10, a11))
 
 
 def parse_controller(sec: Section) -> ControllerStructure:
@@ -342,9 +360,19 @@ def parse_controller(sec: Section) -> ControllerStructure:
         order = sub.get("order", int, what="1 or 2")
         sub.finish()
         filters.append((name, order))
+    compensator = None
+    if sec.has("compensator"):
+        ctab = sec.table("compensator")
+        signal = ctab.get("signal", str, what="a fed-back signal's name")
+        order = ctab.get("order", int, what=f"an integer from 1 to {MAX_ORDER}")
+        ctab.finish()
+        try:
+            compensator = Compensator(signal, order)
+        except InputError as err:
+            raise ctab.error("order", str(err)) from None
     sec.finish()
     try:
-        return ControllerStructure(tuple(signals), tuple(filters))
+        return ControllerStructure(tuple(signals), tuple(filters), compensator)
     except InputError as err:
         source = None if sec.source is None else str(sec.source)
         raise InputError(f"[{sec.where}] {err}", source) from None

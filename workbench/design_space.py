@@ -180,7 +180,9 @@ class DesignSpace:
         cs, ds, m1 = suspension
         by_unit = {"N/m": cs, "N s/m": ds, "N s2/m": m1}
         units = structure.units()
-        scale = [by_unit[units[n]] if by_unit[units[n]] > 0 else 1.0 for n in structure.gain_names]
+        scale = [
+            by_unit[units[n]] if by_unit[units[n]] > 0 else 1.0 for n in structure.signed_names
+        ]
         if not bounds:
             bounds = tuple((n, *b) for n, b in structure.default_bounds(*fallback).items())
         if tuple(b[0] for b in bounds) != structure.parameter_names:

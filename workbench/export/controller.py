@@ -313,6 +313,9 @@ class DigitalController:
             names += (
                 [f"filter_{signal}"] if order == 1 else [f"filter_{signal}_{j}" for j in (0, 1)]
             )
+        comp = self.structure.compensator
+        if comp is not None:
+            names += [f"compensator_{j}" for j in range(comp.order)]
         if self.has_observer:
             names.append("observer_started")
             names += [f"observer_{n}" for n in self.element.states]

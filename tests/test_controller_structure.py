@@ -389,6 +389,25 @@ def test_a_filtered_structure_evaluates_with_its_margins(tmp_path, capsys):
     assert b["tfe"] != a["tfe"]
 
 
+def test_a_compensator_from_the_design_file_evaluates(tmp_path, capsys):
+    design = small_design(
+        tmp_path,
+        '\n[ideal.controller]\nsignals = ["deflection", "seat_velocity"]\n'
+        'compensator = { signal = "seat_velocity", order = 2 }\n',
+    )
+    gains = tmp_path / "g.csv"
+    gains.write_text(
+        "k_deflection,k_seat_velocity,k_c1,kd_c1,f_c1,zeta_c1\n-3000,-1500,-400,200,2.0,0.5\n"
+    )
+    code, doc = run_json(
+        capsys, "evaluate", str(design), "--system", "ideal", "--gains-file", str(gains), "--json"
+    )
+    assert code == 0
+    assert doc["controller"]["compensator"] == {"signal": "seat_velocity", "order": 2}
+    (r,) = doc["results"]
+    assert r["status"] == "ok" and r["parameters"]["kd_c1"] == 200.0
+
+
 def test_bounds_of_the_parameters_in_design_bounds(tmp_path):
     from workbench.studies import load_design
 
@@ -444,6 +463,18 @@ def test_bounds_of_the_parameters_in_design_bounds(tmp_path):
             "missing column(s) ['f_deflection']",
         ),
         ('signals = ["seat_velocity", "deflection"]', "", "--gains", "--gains=K1,K2 is for"),
+        (
+            'signals = ["deflection"]\ncompensator = { signal = "seat_velocity", order = 2 }',
+            "",
+            None,
+            "compensator: 'seat_velocity' is not fed back",
+        ),
+        (
+            'signals = ["deflection"]\ncompensator = { signal = "deflection", order = 12 }',
+            "",
+            None,
+            "order = 12",
+        ),
     ],
 )
 def test_bad_input_is_named_with_exit_2(tmp_path, capsys, controller, bounds, gains, message):

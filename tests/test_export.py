@@ -30,6 +30,7 @@ import scipy.signal
 from workbench.actuators.mr_damper import BoucWenDamper
 from workbench.cli import export as export_command
 from workbench.closed_loop import ClosedLoop
+from workbench.compensator import Compensator
 from workbench.controller import ControlStrategy, VelocitySensor
 from workbench.controller_structure import ControllerStructure
 from workbench.errors import InputError, WorkbenchError
@@ -501,16 +502,28 @@ def test_a_voltage_driven_damper_exports_a_voltage_command(semi):
 
 def test_a_filtered_controller_exports_its_filter_states(at1x, tmp_path, compiler):
     """Another controller structure (issue 18): the seat's velocity through a second-order
-    low-pass, its acceleration through a first-order one. The filters' states are in the
-    exported struct, and the compiled step gives the closed loop's commands to 1e-9."""
+    low-pass, its acceleration through a first-order one, a first-order compensator on the
+    deflection. The filters' and the compensator's states are in the exported struct, and
+    the compiled step gives the closed loop's commands to 1e-9."""
     structure = ControllerStructure(
         ("deflection", "seat_velocity", "seat_acceleration"),
         (("seat_velocity", 2), ("seat_acceleration", 1)),
+        Compensator("deflection", 1),
     )
     systems = dict(at1x.systems)
     systems["ideal"] = replace(systems["ideal"], controller=structure)
     design = replace(at1x, systems=systems)
-    theta = (5000.0, -8000.0, -20.0, 40.0, 0.6, 60.0)
+    named = {
+        "k_deflection": 5000.0,
+        "k_seat_velocity": -8000.0,
+        "k_seat_acceleration": -20.0,
+        "k_c1": -2000.0,
+        "f_seat_velocity": 40.0,
+        "zeta_seat_velocity": 0.6,
+        "f_seat_acceleration": 60.0,
+        "f_c1": 3.0,
+    }
+    theta = tuple(named[n] for n in structure.parameter_names)
     spec = design.system("ideal")
     loop = ClosedLoop(
         design.plant(),
@@ -539,9 +552,10 @@ def test_a_filtered_controller_exports_its_filter_states(at1x, tmp_path, compile
         "filter_seat_velocity_0",
         "filter_seat_velocity_1",
         "filter_seat_acceleration",
+        "compensator_0",
     )
     header = (tmp_path / "filtered.h").read_text()
-    assert "#define FILTERED_N_STATE 3" in header
+    assert "#define FILTERED_N_STATE 4" in header
     assert "#define FILTERED_ZETA_SEAT_VELOCITY 0.6 " in header
     assert result.to_json()["parameters"]["f_seat_velocity"] == 40.0
     cmd, fa = CompiledController(tmp_path).run(ctrl.measurements_from(sim))

@@ -35,9 +35,14 @@ them by ω and ζ); the sample y_j taken at instant j enters the command of inst
 order 1 this is the exponential smoother z_j = a z_{j−1} + (1 − a) y_j, a = e^{−ω T_c}).
 Their states are the controller's, held between its instants.
 
-The parameters in order: the gains in the order of ``signals``, then per filtered signal
-(in that order) ``f_<signal>`` (Hz) and, for order 2, ``zeta_<signal>`` (–). Their
-bounds: ``design_bounds`` under their names, else :meth:`ControllerStructure.default_bounds`.
+A dynamic compensator on one fed-back signal (``compensator = { signal, order }``) adds
+its parallel sections (:mod:`workbench.compensator`), states and parameters.
+
+The parameters in order: the gains in the order of ``signals``, the compensator's gains
+(``k_c<i>``, ``kd_c<i>``), then per filtered signal (in that order) ``f_<signal>`` (Hz)
+and, for order 2, ``zeta_<signal>`` (–), then the compensator's ``f_c<i>``, ``zeta_c<i>``
+(the NLP maps the first group by sinh, the rest on log scales). Their bounds:
+``design_bounds`` under their names, else :meth:`ControllerStructure.default_bounds`.
 """
 
 from __future__ import annotations

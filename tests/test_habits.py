@@ -222,7 +222,17 @@ FLOORS = {
     1: {"errors", "outputs", "jsonsafe", "tomlfile", "defaults", "limits", "ks", "provenance"},
     2: {"weighting", "excitation", "events", "metrics", "shaping"},
     3: {"body", "plant", "actuators", "identify", "record_input"},
-    4: {"controller", "sensors", "timing", "callbacks", "closed_loop", "stability", "evaluation"},
+    4: {
+        "controller",
+        "controller_structure",
+        "compensator",
+        "sensors",
+        "timing",
+        "callbacks",
+        "closed_loop",
+        "stability",
+        "evaluation",
+    },
     5: {"design_space", "pareto", "verify", "constant_input", "stationary", "lq", "lq_sampled"},
     6: {
         "studies",

@@ -111,7 +111,7 @@ def export_controller(
     system: str,
     out: str | Path,
     *,
-    gains: tuple[float, float] | None = None,
+    gains: tuple[float, ...] | None = None,
     point: int | None = None,
     front: str | Path | None = None,
     rate_hz: float | None = None,
@@ -129,7 +129,7 @@ def export_controller(
     out
         Output folder (created).
     gains
-        (k1 N/m, k2 N s/m), or ``None`` with ``point``.
+        (k1 N/m, k2 N s/m), another structure's parameters, or ``None`` with ``point``.
     point
         Point number (1-based) on the stored front, or ``None`` with ``gains``.
     front
@@ -169,7 +169,6 @@ def export_controller(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise InputError(f"cannot create the output folder {out}: {err.strerror}") from None
-
     meta = _metadata(design, system, spec, entry, gains, prefix, ctrl)
     files = _write_files(ctrl, prefix, meta, out)
     return ExportResult(

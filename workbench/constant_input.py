@@ -21,10 +21,14 @@ from typing import Any
 
 import numpy as np
 
+from workbench.controller_structure import ControllerStructure
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluator, record_spread
 
 __all__ = ["ConstantPoint", "constant_input_line", "constant_statistics", "LEVELS"]
+
+#: The structure of a loop at a fixed input: the default (its gains are not used).
+NO_CONTROLLER = ControllerStructure()
 
 #: Levels of a line, evenly from the input's minimum to its maximum.
 LEVELS = 6
@@ -118,7 +122,8 @@ def constant_input_line(design: Any, system: str, count: int = LEVELS) -> list[C
     motion = (m.displacement, m.velocity, m.acceleration)
     out = []
     for u in _levels(el, count):
-        fixed = loop._copy(strategy=replace(loop.strategy, fixed=u))
+        # no controller: the fixed input whatever the structure (its default has k1, k2)
+        fixed = loop._copy(strategy=replace(loop.strategy, fixed=u), controller=NO_CONTROLLER)
         # the exact evaluator's simulation: a fixed step that diverges is refined
         sim = GainEvaluator(fixed, motion, design.excitation.transient).simulate(0.0, 0.0)
         s = sim.summary(design.suspension.travel_kind)
@@ -152,7 +157,7 @@ def constant_statistics(design: Any, point: ConstantPoint) -> dict[str, float]:
     motions = design.spread_motions(spec.settings.spread_seeds)
     loop = design.closed_loop(point.system)
     u = np.array([point.inputs[c.name] for c in loop.element.inputs])
-    fixed = loop._copy(strategy=replace(loop.strategy, fixed=u))
+    fixed = loop._copy(strategy=replace(loop.strategy, fixed=u), controller=NO_CONTROLLER)
     m = design.base_motion()
     ev = GainEvaluator(
         fixed, (m.displacement, m.velocity, m.acceleration), design.excitation.transient

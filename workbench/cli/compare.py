@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
@@ -76,7 +77,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print(f"{design.name}: Table 1 (travel {design.suspension.travel_kind} |q1 - qs|)")
         for name, r in result["systems"].items():
             at = ""
-            if "point" in r and r.get("k1") is not None:
+            k1 = r.get("k1")
+            if "point" in r and k1 is not None and math.isfinite(k1):
                 at = f"  point {r['point']}, k1 {r['k1']:.0f} N/m, k2 {r['k2']:.0f} N s/m"
             elif "point" in r:  # another controller structure: its parameters
                 named = ", ".join(f"{n} {v:.4g}" for n, v in r.get("parameters", {}).items())

@@ -108,7 +108,9 @@ def _pareto(design, system: str) -> tuple[list[dict], str | None]:
             row[f"{name}_max"] = json_safe(max(spread)) if spread else None
         row["passive_tfe"] = json_safe(passive["tfe"])
         row["passive_travel"] = json_safe(passive["travel"])
-        rows.append(dict.fromkeys(PARETO_COLUMNS) | row)
+        # another controller structure's parameters as columns of their own (k1, k2 null)
+        extra = {n: json_safe(v) for n, v in (p.get("parameters") or {}).items() if n not in row}
+        rows.append(dict.fromkeys(PARETO_COLUMNS) | row | extra)
     reason = None
     if not any(r["status"] == "optimal" for r in rows):
         statuses = sorted({r["status"] for r in rows})

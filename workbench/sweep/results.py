@@ -109,6 +109,7 @@ def _gather(jobs: list[Job], records: dict[str, dict[str, Any]], kind: str, axes
     columns = ["job", "kind", *axes, "system"]
     point_cols = list(EVALUATE_COLUMNS if kind == "evaluate" else PARETO_COLUMNS)
     rows = []
+    extra: list[str] = []  # another controller structure's parameters (pareto rows)
     for job in jobs:
         rec = records.get(job.key)
         if rec is None:
@@ -116,8 +117,11 @@ def _gather(jobs: list[Job], records: dict[str, dict[str, Any]], kind: str, axes
         head = {"job": job.key, "kind": job.kind} | {k: job.params[k] for k in axes}
         head["system"] = job.system
         for r in rec.get("rows", []):
-            rows.append(head | {c: r.get(c) for c in point_cols})
-    table = pd.DataFrame.from_records(rows, columns=columns + point_cols)
+            extra += [c for c in r if c not in point_cols and c not in extra]
+            rows.append(head | {c: r.get(c) for c in point_cols + extra})
+    table = pd.DataFrame.from_records(rows, columns=columns + point_cols + extra)
+    for col in extra:
+        table[col] = pd.to_numeric(table[col]).astype("float64")
     for col in point_cols:  # one dtype per column, whichever jobs filled it
         if col in ("point", "end_stop_contacts", "nlp_iterations"):
             table[col] = pd.to_numeric(table[col]).astype("Int64")

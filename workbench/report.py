@@ -113,7 +113,11 @@ def write_gain_table(doc: dict[str, Any], out: Path) -> Path:
     """
     out = _prepare(out)
     tag = doc["system"]
-    write_csv(pd.DataFrame(doc["results"]), out / f"gains_{tag}.csv")
+    rows = [  # the controller's parameters as columns of their own
+        {k: v for k, v in r.items() if k != "parameters"} | dict(r.get("parameters") or {})
+        for r in doc["results"]
+    ]
+    write_csv(pd.DataFrame(rows), out / f"gains_{tag}.csv")
     write_json(out / f"gains_{tag}.json", doc)
     return out / f"gains_{tag}.csv"
 
@@ -151,8 +155,11 @@ def write_front(design: Design, front: Any, out: Path, tag: str | None = None) -
     return path
 
 
-def write_grid_check(design: Design, front: Any, check: Any, out: Path) -> Path:
-    """Write a front's grid check: ``grid_check_<system>.json``, ``.csv`` and figure.
+def write_grid_check(
+    design: Design, front: Any, check: Any, out: Path, kind: str = "grid_check"
+) -> Path:
+    """Write a front's grid check: ``grid_check_<system>.json``, ``.csv`` and figure
+    (``kind = "random_check"``: the random check's, without the grid's figure).
 
     Parameters
     ----------
@@ -164,6 +171,8 @@ def write_grid_check(design: Design, front: Any, check: Any, out: Path) -> Path:
         Its check against the grid of gains.
     out : Path
         Output folder (created if needed).
+    kind : str
+        The files' stem: ``"grid_check"`` or ``"random_check"``.
 
     Returns
     -------
@@ -172,10 +181,12 @@ def write_grid_check(design: Design, front: Any, check: Any, out: Path) -> Path:
     """
     out = _prepare(out)
     tag = front.system
-    path = out / f"grid_check_{tag}.json"
+    path = out / f"{kind}_{tag}.json"
     write_json(path, check.to_json() | {"study": design.describe(), "versions": versions()})
-    write_csv(check.to_frame(), out / f"grid_check_{tag}.csv")
-    save_figure(plots.grid_check_figure(check, front, design.name), out / f"grid_check_{tag}.png")
+    write_csv(check.to_frame(), out / f"{kind}_{tag}.csv")
+    if kind == "grid_check":
+        figure = plots.grid_check_figure(check, front, design.name)
+        save_figure(figure, out / f"grid_check_{tag}.png")
     return path
 
 
@@ -322,7 +333,7 @@ def table1_rows(comp: Any, design: Design) -> str:
             else "–"
         )
         p95 = f"{r.travel_p95 * 1e3:.2f}" if math.isfinite(r.travel_p95) else "–"
-        gains = f"{r.k1:.0f} | {r.k2:.0f}" if r.point else "– | –"
+        gains = _gain_cells(r.k1, r.k2, r.parameters) if r.point else "– | –"
         c, d = (cs0, ds0) if r.system == "passive" else design.suspension_of(r.system)
         seat = f"{r.parameters.get('cs', c):.0f} | {r.parameters.get('ds', d):.0f}"
         lines.append(
@@ -441,11 +452,23 @@ def front_tables(comp: Any) -> str:
             flag = " (dominated)" if pt.dominated else ""
             fronts += (
                 f"| {pt.point}{flag} | {pt.tfe:.3f} | {pt.travel * 1e3:.2f} | "
-                f"{pt.travel_rms * 1e3:.2f} | {pt.k1:.0f} | {pt.k2:.0f} | {spread} | "
+                f"{pt.travel_rms * 1e3:.2f} | {_gain_cells(pt.k1, pt.k2, pt.parameters)} | "
+                f"{spread} | "
                 f"{_num(pt.damping_min, 3)} | {_ms(pt.delay_margin)} | "
                 f"{_gain(pt.gain_margin)} |\n"
             )
     return fronts
+
+
+def _gain_cells(k1: float | None, k2: float | None, parameters: dict[str, float]) -> str:
+    """The two gain cells of a table row: k1 and k2 (eq. 4.14), or for another controller
+    structure its parameters by name in the first cell (the second "–")."""
+    if k1 is not None and k2 is not None and math.isfinite(k1) and math.isfinite(k2):
+        return f"{k1:.0f} | {k2:.0f}"
+    own = {n: v for n, v in parameters.items() if n not in ("cs", "ds")}
+    if not own:
+        return "– | –"
+    return ", ".join(f"{n} = {v:.4g}" for n, v in own.items()) + " | –"
 
 
 def _lq_text(comp: Any, design: Design) -> str:

@@ -15,7 +15,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from workbench.errors import WorkbenchError
+from workbench.errors import InputError, WorkbenchError
 from workbench.jsonsafe import json_safe
 from workbench.outputs import write_text
 from workbench.studies import load_design
@@ -78,6 +78,12 @@ def _evaluate(design, system: str, gains: list[float] | None) -> tuple[list[dict
         }
         row["status"] = "ok"
         return [{k: json_safe(v) for k, v in row.items()}], None
+    structure = design.system(system).controller
+    if not structure.is_default:  # a varied [<system>.controller]: the pairs do not fit
+        raise InputError(
+            f"the sweep's gains are pairs (k1, k2) of eq. 4.14; the varied design's {system} "
+            f"controller has {list(structure.parameter_names)}: sweep it with job = 'pareto'"
+        )
     ev = design.gain_evaluator(system)(*gains)
     row = {k: json_safe(v) for k, v in ev.to_json().items() if k in EVALUATE_COLUMNS}
     reason = None
@@ -102,7 +108,9 @@ def _pareto(design, system: str) -> tuple[list[dict], str | None]:
             row[f"{name}_max"] = json_safe(max(spread)) if spread else None
         row["passive_tfe"] = json_safe(passive["tfe"])
         row["passive_travel"] = json_safe(passive["travel"])
-        rows.append(dict.fromkeys(PARETO_COLUMNS) | row)
+        # another controller structure's parameters as columns of their own (k1, k2 null)
+        extra = {n: json_safe(v) for n, v in (p.get("parameters") or {}).items() if n not in row}
+        rows.append(dict.fromkeys(PARETO_COLUMNS) | row | extra)
     reason = None
     if not any(r["status"] == "optimal" for r in rows):
         statuses = sorted({r["status"] for r in rows})

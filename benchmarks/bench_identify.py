@@ -67,6 +67,28 @@ class _TimeUp(Exception):
     pass
 
 
+def _capped_fit(
+    residual, theta0: np.ndarray, bounds: tuple, args: argparse.Namespace, evals: dict
+) -> tuple[np.ndarray, str, bool]:
+    """``least_squares`` with a finite-difference Jacobian until it stops or ``residual``
+    raises :class:`_TimeUp` at the cap: the point, its status and whether it was capped
+    (then the best point the residual saw, ``evals["best"]``)."""
+    try:
+        sp = least_squares(
+            residual,
+            theta0,
+            bounds=bounds,
+            jac="2-point",
+            diff_step=args.diff_step,
+            xtol=1e-10,
+            ftol=1e-10,
+            gtol=1e-8,
+        )
+        return sp.x, f"status {sp.status}", False
+    except _TimeUp:
+        return evals["best"][1], f"CAPPED at {args.cap:.0f} s (best point so far)", True
+
+
 def _numpy_model(names: list[str], separate_gamma: bool):
     """Spencer et al. (1997) as in docs/science.md §5, published law forms, NumPy."""
     ix = {n: k for k, n in enumerate(names)}
@@ -264,22 +286,7 @@ def _utfsm_case(args: argparse.Namespace) -> None:
         f"    (one solve_ivp objective over the {len(records)} records: {t_one:.1f} s; "
         f"objective at the start {0.5 * float(first @ first):.5f})"
     )
-    capped = False
-    try:
-        sp = least_squares(
-            residual,
-            theta0,
-            bounds=(lb, ub),
-            jac="2-point",
-            diff_step=args.diff_step,
-            xtol=1e-10,
-            ftol=1e-10,
-            gtol=1e-8,
-        )
-        th_sp, status = sp.x, f"status {sp.status}"
-    except _TimeUp:
-        capped = True
-        th_sp, status = evals["best"][1], f"CAPPED at {args.cap:.0f} s (best point so far)"
+    th_sp, status, capped = _capped_fit(residual, theta0, (lb, ub), args, evals)
     t_sp = time.perf_counter() - t_start
     forces = [simulate(setup.p_of(th_sp), rec) for rec in records]
     nr_sp = mean_nrmse(forces)
@@ -477,22 +484,7 @@ def _voltage_case(args: argparse.Namespace) -> None:
         f"    (one solve_ivp objective over the fit part: {time.perf_counter() - t1:.1f} s; "
         f"objective at the start {0.5 * float(first @ first):.5f})"
     )
-    capped = False
-    try:
-        sp = least_squares(
-            residual,
-            theta0,
-            bounds=(lb, ub),
-            jac="2-point",
-            diff_step=args.diff_step,
-            xtol=1e-10,
-            ftol=1e-10,
-            gtol=1e-8,
-        )
-        th_sp, status = sp.x, f"status {sp.status}"
-    except _TimeUp:
-        capped = True
-        th_sp, status = evals["best"][1], f"CAPPED at {args.cap:.0f} s (best point so far)"
+    th_sp, status, capped = _capped_fit(residual, theta0, (lb, ub), args, evals)
     t_sp = time.perf_counter() - t_start
     p_sp = dict(zip(names, setup.p_of(th_sp), strict=True))
     nr_sp = nrmse(_voltage_force(p_sp, fit.t, fit.x, fit.v, fit.u, 1e-6)[mask], fit.force[mask])

@@ -30,6 +30,7 @@ from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from workbench.errors import InputError
 
@@ -367,6 +368,68 @@ class ControlElement(ABC):
             Parameter vector; defaults to :meth:`parameter_vector`.
         """
         return None
+
+    def force_box(
+        self, stroke: float, speed: float, p: np.ndarray | None = None
+    ) -> tuple[float, float]:
+        """The widest element force range (N) over strokes |x| ≤ ``stroke`` and velocities.
+
+        The box of forces the element can produce at some input and state, with no rule
+        of docs/science.md §4 (no passivity): what the convex relaxation of the limit of
+        performance (:mod:`workbench.limit`) lets the force be. With a static range
+        (:meth:`force_range`) it is the envelope of that range over 41 strokes in
+        [−stroke, stroke]; without one (a damper, whose force needs motion) it is the
+        envelope of the force over a steady cycle x = stroke sin ω t with ω = speed /
+        stroke, at each corner of the inputs' limits, the model's own dynamics
+        integrated by LSODA (the last of three periods read, 401 samples).
+
+        Parameters
+        ----------
+        stroke
+            Largest stroke |x| (m), > 0.
+        speed
+            Largest stroke velocity |v| (m/s) of the cycle, > 0 (unused with a static range).
+        p
+            Parameter vector; defaults to :meth:`parameter_vector`.
+
+        Returns
+        -------
+        tuple of float
+            Least and greatest element force (N, tension positive).
+        """
+        if not (np.isfinite(stroke) and stroke > 0 and np.isfinite(speed) and speed > 0):
+            raise InputError(f"force_box: stroke {stroke} m and speed {speed} m/s must be > 0")
+        p = self.parameter_vector() if p is None else np.asarray(p, float)
+        if self.force_range(0.0, p) is not None:
+            ranges = np.array(
+                [self.force_range(float(x), p) for x in np.linspace(-1, 1, 41) * stroke]
+            )
+            return float(ranges[:, 0].min()), float(ranges[:, 1].max())
+        return self._cycle_envelope(float(stroke), float(speed), p)
+
+    def _cycle_envelope(self, stroke: float, speed: float, p: np.ndarray) -> tuple[float, float]:
+        """Least and greatest force (N) over a steady sinusoidal cycle at each input corner."""
+        fun = self.functions()
+        omega = speed / stroke
+        period = 2 * np.pi / omega
+        lo, hi = self.input_bounds()
+        corners = np.array(np.meshgrid(*zip(lo, hi, strict=True))).reshape(len(lo), -1).T
+        forces = []
+        for u in corners:
+            s0 = np.asarray(ca.DM(self.initial_state(0.0, speed, u, p))).ravel()
+
+            def rate(t: float, s_: np.ndarray, u_: np.ndarray = u) -> np.ndarray:
+                x, v = stroke * np.sin(omega * t), speed * np.cos(omega * t)
+                return np.asarray(fun["dynamics"](s_, u_, x, v, p)).ravel()
+
+            t_read = np.linspace(2 * period, 3 * period, 401)
+            sol = solve_ivp(rate, (0.0, 3 * period), s0, "LSODA", t_eval=t_read, rtol=1e-8)
+            if not sol.success:
+                raise InputError(f"force_box: the {self.name} cycle did not integrate")
+            for t, s_t in zip(t_read, sol.y.T, strict=True):
+                x, v = stroke * np.sin(omega * t), speed * np.cos(omega * t)
+                forces.append(float(fun["force"](s_t, u, x, v, p)))
+        return float(min(forces)), float(max(forces))
 
     def hysteresis_rate(self, p: Any, current: Any) -> Any:
         """Stiffness of a saturated hysteresis per unit driving velocity κ (1/m), or None.

@@ -109,6 +109,22 @@ class IdealActuator(ControlElement):
         p = self.parameter_vector() if p is None else np.asarray(p, float)
         return 1.0 / (2 * math.pi * float(p[0]))
 
+    def force_box(
+        self, stroke: float, speed: float, p: np.ndarray | None = None
+    ) -> tuple[float, float]:
+        """±F_max (N): the force follows the command within its limits at any stroke.
+
+        Parameters
+        ----------
+        stroke
+            Largest stroke (m); the force does not depend on it.
+        speed
+            Largest stroke velocity (m/s); the force does not depend on it.
+        p
+            Parameter vector (unused).
+        """
+        return -self.max_force, self.max_force
+
     def initial_state(self, x0: float, v0: float, u0: np.ndarray, p: Sym | np.ndarray) -> Sym:
         """At rest at the first command: F(0) = u(0) (N).
 

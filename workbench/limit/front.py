@@ -1,0 +1,131 @@
+"""The limit front: the bound traced over the travel limit ε on a window.
+
+The ε range: from the least travel the element's force range holds on the window (an
+LP, :func:`workbench.limit.qp.least_travel`, with the widest box over the free stroke)
+up to the travel of the optimum with ε at the free stroke (``[suspension]
+travel_limit``, which also caps it), evenly spaced; point No. 1 is the least travel,
+No. N the largest (as on the controller fronts). A point whose ε the force range cannot
+hold is reported ``infeasible``; a solver failure ``failed``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import InputError
+from workbench.limit.qp import least_travel
+from workbench.limit.result import LimitPoint
+
+__all__ = ["LimitFront", "trace_limit_front", "epsilon_range", "LEAST_MARGIN"]
+
+#: The first ε lies this fraction above the least travel (the LP's optimum is a point).
+LEAST_MARGIN = 1e-6
+#: ε of the loosest point when the design has no end stops: max |q_s| on the window.
+Progress = Callable[[str], None]
+
+
+@dataclass
+class LimitFront:
+    """The bound of one system over ε.
+
+    Attributes
+    ----------
+    system
+        The system's name.
+    window_s
+        Window length, s.
+    points
+        The points, least ε first.
+    seconds
+        Wall time, s.
+    info
+        How the problem was posed (relaxation, force box, solver).
+    """
+
+    system: str
+    window_s: float
+    points: list[LimitPoint]
+    seconds: float = 0.0
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """The object of ``workbench limit --json``: ε and travel in m."""
+        return {
+            "system": self.system,
+            "window_s": float(self.window_s),
+            "points": [p.to_json(i) for i, p in enumerate(self.points, start=1)],
+        }
+
+
+def epsilon_range(study: Any, points: int, solver: str = "cvxpy") -> tuple[np.ndarray, dict]:
+    """The ε of a front (m): least travel to the loosest optimum's travel, evenly spaced.
+
+    Parameters
+    ----------
+    study
+        A :class:`workbench.limit.study.StudyLimit`.
+    points
+        Number of points (≥ 2).
+    solver
+        The route that solves the loosest point.
+
+    Returns
+    -------
+    tuple
+        (ε values in m, a dict with ``least`` and ``loosest`` in m).
+    """
+    if int(points) < 2:
+        raise InputError(f"--points {points}: a front needs at least 2 points")
+    top = study.free_stroke
+    if top is None:
+        top = float(np.abs(study.window.qs).max()) * 1.5
+    widest = study.problem(top)
+    least, status = least_travel(widest)
+    if not np.isfinite(least):
+        raise InputError(f"limit {study.system}: the least-travel LP was not solved ({status})")
+    loose = study.solve(top, solver)
+    highest = top if loose.travel is None else min(top, loose.travel)
+    lowest = least * (1 + LEAST_MARGIN)
+    if highest <= lowest:
+        highest = lowest * 1.01
+    return np.linspace(lowest, highest, int(points)), {"least": least, "loosest": highest}
+
+
+def trace_limit_front(
+    study: Any,
+    points: int = 10,
+    solver: str = "cvxpy",
+    progress: Progress | None = None,
+) -> LimitFront:
+    """The bound of ``study``'s system at ``points`` values of ε.
+
+    Parameters
+    ----------
+    study
+        A :class:`workbench.limit.study.StudyLimit`.
+    points
+        Number of points.
+    solver
+        ``cvxpy``, ``collocation`` or ``multiple_shooting``.
+    progress
+        Called with a line per point (e.g. the CLI's log on stderr).
+    """
+    t0 = time.perf_counter()
+    eps, info = epsilon_range(study, points, solver)
+    out = []
+    for k, e in enumerate(eps, start=1):
+        pt = study.solve(float(e), solver)
+        out.append(pt)
+        if progress is not None:
+            tfe = "-" if pt.tfe is None else f"{pt.tfe:.4f}"
+            progress(
+                f"{study.system} {k}/{len(eps)}: epsilon {e * 1e3:.3f} mm, TFE {tfe}, "
+                f"{pt.status} ({pt.seconds:.1f} s)"
+            )
+    info |= {"relaxation": study.relaxation, "solver": solver}
+    return LimitFront(study.system, study.window.length, out, time.perf_counter() - t0, info)

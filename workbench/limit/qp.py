@@ -1,0 +1,164 @@
+"""The convex limit as a cvxpy QP (Clarabel): the exact discretisation as equality constraints.
+
+Decision variables: the commands u_0 … u_{K−1}, the states z_0 … z_{n−1} and the weighting
+filter's states; constraints: z_0 at rest, z_{i+1} = Φ z_i + Γ_e u_early,i + Γ_l u_late,i +
+Γ_0 w_i + Γ_1 w_{i+1} (:mod:`workbench.limit.discrete`), the filter's recursion, the input's
+range and the travel bounds; objective: TFE² (the weighted seat acceleration's mean
+square over the evaluated samples over a_w,base²). The states are scaled by their
+magnitudes under zero input (:attr:`workbench.limit.problem.LinearLimit.scales`).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
+
+from workbench.limit.result import LimitPoint
+
+__all__ = ["solve_qp", "least_travel", "CLARABEL_OPTIONS"]
+
+#: Clarabel's tolerances: fine enough for 1e-6 in TFE.
+CLARABEL_OPTIONS = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9, "max_iter": 400}
+
+
+def _selection(index: np.ndarray, k: int) -> sp.csr_matrix:
+    """(n, K + 1) 0/1 matrix picking ũ[index] from ũ = [u_rest, u_0, …]."""
+    n = index.size
+    return sp.csr_matrix((np.ones(n), (np.arange(n), index)), shape=(n, k + 1))
+
+
+def _expressions(problem: Any) -> dict[str, Any]:
+    """The variables and the affine expressions of the window (scaled)."""
+    k, n = problem.n_commands, problem.window.n
+    sm, mdl, f = problem.map, problem.model, problem.filter
+    sz, sf, su = problem.scales["z"], problem.scales["xf"], problem.scales["u"]
+    us = cp.Variable(k)  # the commands over the input's scale
+    zt = cp.Variable((n, mdl.nz))  # z / sz
+    xt = cp.Variable((n, f.order))  # xf / sf
+    full = cp.hstack([np.array([problem.rest / su]), us]) * su
+    ue = _selection(problem.schedule.early, k) @ full
+    ul = _selection(problem.schedule.late, k) @ full
+    w = problem.window.w
+    z = zt @ np.diag(sz)
+    xf = xt @ np.diag(sf)
+    cons = [zt[0] == mdl.z0 / sz, xt[0] == 0]
+    nxt = (
+        z[:-1] @ sm.Phi.T
+        + cp.reshape(ue[:-1], (n - 1, 1), order="C") @ sm.Ge[None, :]
+        + cp.reshape(ul[:-1], (n - 1, 1), order="C") @ sm.Gl[None, :]
+        + w[:-1] @ sm.G0.T
+        + w[1:] @ sm.G1.T
+    )
+    cons.append(zt[1:] == nxt @ np.diag(1 / sz))
+    acc = z @ mdl.ca + w @ mdl.dw + mdl.du[0] * ue
+    xnext = xf[:-1] @ f.A.T + cp.reshape(acc[:-1], (n - 1, 1), order="C") @ f.B.T
+    cons.append(xt[1:] == xnext @ np.diag(1 / sf))
+    aw = xf @ f.C[0] + f.D[0, 0] * acc
+    cons += [us >= problem.bounds[0] / su, us <= problem.bounds[1] / su]
+    d = z[:, 0] - w[:, 0]
+    i0 = problem.window.first
+    if problem.free_stroke is not None and i0 > 0:
+        cons.append(cp.abs(d[:i0]) / problem.free_stroke <= 1)
+    return {"u": us, "scale": su, "cons": cons, "aw": aw, "d": d, "i0": i0}
+
+
+def _status(prob: cp.Problem) -> str:
+    if prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        return "optimal"
+    if prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        return "infeasible"
+    return "failed"
+
+
+def solve_qp(problem: Any, epsilon: float) -> LimitPoint:
+    """The convex limit at travel limit ε (m) by cvxpy and Clarabel.
+
+    Parameters
+    ----------
+    problem
+        A :class:`workbench.limit.problem.LinearLimit`.
+    epsilon
+        Travel limit ε, m (on every evaluated sample).
+
+    Returns
+    -------
+    LimitPoint
+        Status ``optimal``, ``infeasible`` (Clarabel's certificate) or ``failed``; TFE and
+        travel from the exact re-simulation of the optimal commands.
+    """
+    t0 = time.perf_counter()
+    e = _expressions(problem)
+    i0, ne = e["i0"], problem.window.n - e["i0"]
+    cons = [*e["cons"], cp.abs(e["d"][i0:]) / epsilon <= 1]
+    scale = 1.0 / (problem.aw_base * np.sqrt(ne))
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(e["aw"][i0:] * scale)), cons)
+    try:
+        prob.solve(solver=cp.CLARABEL, **CLARABEL_OPTIONS)
+    except cp.error.SolverError as err:
+        return LimitPoint(
+            epsilon,
+            None,
+            None,
+            "failed",
+            problem.kind,
+            "cvxpy-clarabel",
+            time.perf_counter() - t0,
+            message=str(err),
+        )
+    status = _status(prob)
+    seconds = time.perf_counter() - t0
+    if status != "optimal":
+        return LimitPoint(
+            epsilon,
+            None,
+            None,
+            status,
+            problem.kind,
+            "cvxpy-clarabel",
+            seconds,
+            message=str(prob.status),
+        )
+    u = np.asarray(e["u"].value, float) * e["scale"]
+    traj = problem.simulate(u)
+    return LimitPoint(
+        epsilon,
+        traj.tfe,
+        traj.travel,
+        "optimal",
+        problem.kind,
+        "cvxpy-clarabel",
+        seconds,
+        u,
+        str(prob.status),
+    )
+
+
+def least_travel(problem: Any) -> tuple[float, str]:
+    """The least travel (m) the input's range holds on the window: an LP.
+
+    Parameters
+    ----------
+    problem
+        A :class:`workbench.limit.problem.LinearLimit`.
+
+    Returns
+    -------
+    tuple
+        (least max |q1 − qs| over the evaluated samples in m, cvxpy's status); NaN when
+        the LP was not solved.
+    """
+    e = _expressions(problem)
+    t = cp.Variable()
+    cons = [*e["cons"], cp.abs(e["d"][e["i0"] :]) <= t]
+    prob = cp.Problem(cp.Minimize(t * 1e3), cons)
+    try:
+        prob.solve(solver=cp.CLARABEL, **CLARABEL_OPTIONS)
+    except cp.error.SolverError as err:
+        return float("nan"), str(err)
+    if _status(prob) != "optimal":
+        return float("nan"), str(prob.status)
+    return problem.simulate(np.asarray(e["u"].value, float) * e["scale"]).travel, str(prob.status)

@@ -1,0 +1,115 @@
+"""The limit problem of a design's system: the body, the element and the window of a study.
+
+The design is read as ``workbench evaluate`` and ``workbench pareto`` read it
+(:func:`workbench.studies.load_design`); this module takes the loaded design and asks it
+for the plant beside the system's element (:meth:`~workbench.studies.Design.suspension_of`),
+the element, the loop's timing and the base motion. An element whose dynamics are affine
+(the ideal actuator, paper eq. 4.17) gives the exact QP over its commands
+(:func:`workbench.limit.model.element_model`); any other element (the muscle pair, the MR
+damper) the convex relaxation over its force (:func:`workbench.limit.model.force_model`)
+within :meth:`workbench.actuators.base.ControlElement.force_box` at the stroke ε, held
+over each plant sample with no delay (docs/science.md §13). Both are ``bound``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from workbench.limit.model import element_model, force_model, is_linear_element
+from workbench.limit.problem import LinearLimit
+from workbench.limit.window import RecordWindow
+from workbench.plant import build_plant
+from workbench.timing import LoopTiming
+
+__all__ = ["StudyLimit", "RELAXED_SPEED_FACTOR"]
+
+#: The relaxation's stroke-velocity range for an element whose force needs motion: this
+#: many times the base's largest velocity on the window (a seat held still moves its
+#: damper at the base's velocity).
+RELAXED_SPEED_FACTOR = 2.0
+
+
+class StudyLimit:
+    """The convex limit of one system of a design on a window of its record.
+
+    Parameters
+    ----------
+    design
+        A loaded design (:class:`workbench.studies.Design`).
+    system
+        A controlled system of the design (one with an element).
+    window
+        Window length, s (``None``: the whole record).
+    """
+
+    kind = "bound"
+
+    def __init__(self, design: Any, system: str, window: float | None = None) -> None:
+        spec = design.system(system)  # refuses ``passive`` and unknown systems by name
+        self.design, self.system = design, system
+        m = design.base_motion()
+        e = design.excitation
+        self.window = RecordWindow.of_record(
+            m.displacement,
+            m.velocity,
+            m.acceleration,
+            e.fs,
+            e.transient,
+            design.weighting,
+            window,
+        )
+        cs, ds = design.suspension_of(system)
+        self.plant = build_plant(design.body.model, cs, ds, design.body.anchors)
+        self.element = spec.element
+        self.p = self.element.parameter_vector()
+        self.free_stroke = design.suspension.travel_limit if design.suspension.end_stops else None
+        self.exact = is_linear_element(self.element, self.p)
+        self.speed = RELAXED_SPEED_FACTOR * float(np.abs(self.window.qs_dot).max())
+        self._exact_problem: LinearLimit | None = None
+
+    @property
+    def relaxation(self) -> str:
+        """``commands`` (the element's own linear dynamics) or ``force`` (the relaxation)."""
+        return "commands" if self.exact else "force"
+
+    def problem(self, epsilon: float) -> LinearLimit:
+        """The QP at travel limit ε (m): its force box depends on ε for a relaxation.
+
+        Parameters
+        ----------
+        epsilon
+            Travel limit, m.
+        """
+        if self.exact:
+            if self._exact_problem is None:
+                lo, hi = self.element.input_bounds()
+                model = element_model(self.plant, self.element, self.p)
+                self._exact_problem = LinearLimit(
+                    model,
+                    self.window,
+                    self.design.timing,
+                    (lo[0], hi[0]),
+                    self.free_stroke,
+                    self.system,
+                )
+            return self._exact_problem
+        stroke = epsilon if self.free_stroke is None else min(epsilon, self.free_stroke)
+        box = self.element.force_box(stroke, self.speed, self.p)
+        timing = LoopTiming(self.window.fs, 0.0)  # the force held per plant sample, no delay
+        return LinearLimit(
+            force_model(self.plant), self.window, timing, box, self.free_stroke, self.system
+        )
+
+    def solve(self, epsilon: float, solver: str = "cvxpy") -> Any:
+        """The bound at travel limit ε (m) (:meth:`LinearLimit.solve`).
+
+        Parameters
+        ----------
+        epsilon
+            Travel limit, m.
+        solver
+            ``cvxpy``, ``collocation`` or ``multiple_shooting``.
+        """
+        return self.problem(epsilon).solve(epsilon, solver)

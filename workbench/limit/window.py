@@ -1,0 +1,126 @@
+"""The window of a record the limit of performance is solved on.
+
+The window is the first ``length`` seconds of the design's record, started from the
+loop's state at rest (:meth:`workbench.closed_loop.ClosedLoop.initial_state`), with the
+same warm-up (``[excitation] transient``) excluded from every metric: a controller
+simulated on the same first seconds of the record has its TFE and travel on the same
+footing (docs/science.md §13).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.errors import InputError
+from workbench.weighting import apply_weighting
+
+__all__ = ["RecordWindow"]
+
+
+@dataclass(frozen=True)
+class RecordWindow:
+    """The base motion over the window, with the metrics' conventions.
+
+    Attributes
+    ----------
+    qs, qs_dot, base_acc
+        Base displacement (m), velocity (m/s), acceleration (m/s²), n samples.
+    fs
+        Sample rate, Hz.
+    transient
+        Warm-up excluded from TFE and travel, s.
+    weighting
+        The ISO 2631-1 weighting of the axis (e.g. ``Wd``).
+    """
+
+    qs: np.ndarray
+    qs_dot: np.ndarray
+    base_acc: np.ndarray
+    fs: float
+    transient: float
+    weighting: str
+
+    @classmethod
+    def of_record(
+        cls,
+        qs: np.ndarray,
+        qs_dot: np.ndarray,
+        base_acc: np.ndarray,
+        fs: float,
+        transient: float,
+        weighting: str,
+        length: float | None = None,
+    ) -> RecordWindow:
+        """The first ``length`` s of a record (all of it for ``None``).
+
+        Parameters
+        ----------
+        qs, qs_dot, base_acc
+            The record's base displacement (m), velocity (m/s) and acceleration (m/s²).
+        fs
+            Sample rate, Hz.
+        transient
+            Warm-up excluded from the metrics, s.
+        weighting
+            The weighting's name.
+        length
+            Window length, s: longer than the transient, not longer than the record.
+        """
+        n_all = int(np.asarray(qs).size)
+        record_s = n_all / fs
+        if length is None:
+            n = n_all
+        else:
+            if not (np.isfinite(length) and length > 0):
+                raise InputError(f"--window {length!r} s: expected a positive length in s")
+            if length > record_s + 0.5 / fs:
+                raise InputError(
+                    f"--window {length:g} s is longer than the record ({record_s:g} s)"
+                )
+            n = min(n_all, int(round(length * fs)))
+        i0 = int(round(transient * fs))
+        if n - i0 < 2:
+            raise InputError(
+                f"--window {n / fs:g} s leaves nothing after the {transient:g} s warm-up "
+                "([excitation] transient); give a longer window"
+            )
+        cut = slice(0, n)
+        return cls(
+            np.asarray(qs, float)[cut].copy(),
+            np.asarray(qs_dot, float)[cut].copy(),
+            np.asarray(base_acc, float)[cut].copy(),
+            float(fs),
+            float(transient),
+            weighting,
+        )
+
+    @property
+    def n(self) -> int:
+        """Samples in the window."""
+        return int(self.qs.size)
+
+    @property
+    def length(self) -> float:
+        """Window length, s."""
+        return self.n / self.fs
+
+    @property
+    def first(self) -> int:
+        """First evaluated sample (after the warm-up)."""
+        return int(round(self.transient * self.fs))
+
+    @property
+    def w(self) -> np.ndarray:
+        """(n, 2): [q_s, q̇_s] per sample."""
+        return np.column_stack([self.qs, self.qs_dot])
+
+    @property
+    def aw_base(self) -> float:
+        """Weighted rms base acceleration over the evaluated part, m/s² (as the loop)."""
+        return float(
+            np.sqrt(
+                np.mean(apply_weighting(self.base_acc, self.fs, self.weighting)[self.first :] ** 2)
+            )
+        )

@@ -223,7 +223,16 @@ FLOORS = {
     2: {"weighting", "excitation", "events", "metrics", "shaping"},
     3: {"body", "plant", "actuators", "identify", "record_input"},
     4: {"controller", "sensors", "timing", "callbacks", "closed_loop", "stability", "evaluation"},
-    5: {"design_space", "pareto", "verify", "constant_input", "stationary", "lq", "lq_sampled"},
+    5: {
+        "design_space",
+        "pareto",
+        "limit",
+        "verify",
+        "constant_input",
+        "stationary",
+        "lq",
+        "lq_sampled",
+    },
     6: {
         "studies",
         "robust",

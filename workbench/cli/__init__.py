@@ -7,22 +7,22 @@ mistake (a wrong file, key, unit or value) prints one line naming it and exits w
 
 One module per command (:mod:`~workbench.cli.evaluate`, :mod:`~workbench.cli.pareto`,
 :mod:`~workbench.cli.compare`, :mod:`~workbench.cli.run`, :mod:`~workbench.cli.export`,
-:mod:`~workbench.cli.sweep`, :mod:`~workbench.cli.identify`), each with its
-``add_parser`` and its ``cmd_*``; what they share is in :mod:`~workbench.cli.common`.
+:mod:`~workbench.cli.sweep`, :mod:`~workbench.cli.identify`, :mod:`~workbench.cli.limit`),
+each with its ``add_parser`` and its ``cmd_*``; what they share is in :mod:`~workbench.cli.common`.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from workbench.cli import compare, evaluate, export, identify, pareto, run, sweep
+from workbench.cli import compare, evaluate, export, identify, limit, pareto, run, sweep
 from workbench.cli.common import print_json, run_command, setup_logging
 from workbench.cli.run import DEFAULT_DESIGN
 
 __all__ = ["main", "build_parser", "DEFAULT_DESIGN", "print_json"]
 
 #: The commands in the order ``workbench --help`` lists them.
-COMMANDS = (evaluate, pareto, compare, run, export, sweep, identify)
+COMMANDS = (evaluate, pareto, compare, run, export, sweep, identify, limit)
 
 
 def build_parser() -> argparse.ArgumentParser:

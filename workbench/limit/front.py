@@ -25,7 +25,6 @@ __all__ = ["LimitFront", "trace_limit_front", "epsilon_range", "LEAST_MARGIN"]
 
 #: The first ε lies this fraction above the least travel (the LP's optimum is a point).
 LEAST_MARGIN = 1e-6
-#: ε of the loosest point when the design has no end stops: max |q_s| on the window.
 Progress = Callable[[str], None]
 
 
@@ -82,7 +81,7 @@ def epsilon_range(study: Any, points: int, solver: str = "cvxpy") -> tuple[np.nd
     if int(points) < 2:
         raise InputError(f"--points {points}: a front needs at least 2 points")
     top = study.free_stroke
-    if top is None:
+    if top is None:  # no end stops: 1.5 max |q_s| on the window (the seat held still)
         top = float(np.abs(study.window.qs).max()) * 1.5
     widest = study.problem(top)
     least, status = least_travel(widest)

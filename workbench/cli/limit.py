@@ -1,0 +1,120 @@
+"""``workbench limit``: the limit of performance of a system over the travel limit ε."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from workbench.cli.common import log, output_lock, print_json
+from workbench.errors import InputError
+from workbench.limit import TRANSCRIPTIONS, StudyLimit, trace_limit_front
+from workbench.limit.figure import limit_front_figure
+from workbench.outputs import save_figure, write_csv, write_json
+from workbench.studies import SYSTEMS, load_design
+
+__all__ = ["add_parser", "cmd_limit", "DEFAULT_WINDOW_S"]
+
+#: Default window, s: the first 30 s of the record (20 s evaluated after a 10 s warm-up).
+DEFAULT_WINDOW_S = 30.0
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    """Register ``workbench limit`` on the CLI's subparsers.
+
+    Parameters
+    ----------
+    sub
+        What ``ArgumentParser.add_subparsers`` returned.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``limit`` subparser.
+    """
+    p = sub.add_parser("limit", help="the limit of performance: the bound over the travel limit")
+    p.add_argument("design", help="design study (TOML)")
+    p.add_argument("--system", required=True, help="a system with an element")
+    p.add_argument("--points", type=int, default=10, help="points of the front (default 10)")
+    p.add_argument(
+        "--window",
+        type=float,
+        default=DEFAULT_WINDOW_S,
+        help=f"window: the first S seconds of the record (default {DEFAULT_WINDOW_S:g})",
+    )
+    p.add_argument(
+        "--solver",
+        default="cvxpy",
+        choices=["cvxpy", *TRANSCRIPTIONS],
+        help="cvxpy (Clarabel, default) or Ipopt with a transcription",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--out", help="also write limit_<system>.csv/.json and a figure here")
+    p.set_defaults(func=cmd_limit)
+    return p
+
+
+def cmd_limit(args: argparse.Namespace) -> int:
+    """``workbench limit DESIGN --system S``: the bound at ``--points`` values of ε.
+
+    Parameters
+    ----------
+    args
+        The parsed ``limit`` arguments.
+
+    Returns
+    -------
+    int
+        0.
+    """
+    if args.system not in SYSTEMS:
+        raise InputError(f"--system {args.system!r} is not one of {list(SYSTEMS)}")
+    if args.system == "passive":
+        raise InputError("--system 'passive' has no control element: the limit needs one")
+    design = load_design(args.design)
+    study = StudyLimit(design, args.system, args.window)
+    lock = output_lock(Path(args.out)) if args.out else contextlib.nullcontext()
+    with lock:
+        log.info(
+            "limit of %s, system %s, window %.1f s (%s)",
+            design.name,
+            args.system,
+            study.window.length,
+            study.relaxation,
+        )
+        front = trace_limit_front(study, args.points, args.solver, progress=log.info)
+        doc = front.to_json()
+        if args.out:
+            _write(front, doc, Path(args.out))
+        if args.json:
+            print_json(doc)
+        else:
+            _print(doc)
+    return 0
+
+
+def _print(doc: dict[str, Any]) -> None:
+    """The text form: one line per point."""
+    print(f"{doc['system']}: limit over a {doc['window_s']:g} s window")
+    print(f"{'No.':>4} {'epsilon, mm':>12} {'TFE':>8} {'travel, mm':>11}  status  kind")
+    for p in doc["points"]:
+        tfe = "-" if p["tfe"] is None else f"{p['tfe']:.4f}"
+        tr = "-" if p["travel"] is None else f"{p['travel'] * 1e3:.3f}"
+        print(
+            f"{p['point']:>4} {p['epsilon'] * 1e3:>12.3f} {tfe:>8} {tr:>11}  "
+            f"{p['status']}  {p['kind']}"
+        )
+
+
+def _write(front: Any, doc: dict[str, Any], out: Path) -> None:
+    """limit_<system>.csv, .json and .png (TFE against travel) in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"limit_{front.system}"
+    frame = pd.DataFrame(doc["points"])
+    write_csv(frame, out / f"{stem}.csv", index=False)
+    write_json(out / f"{stem}.json", doc | {"info": front.info, "seconds": front.seconds})
+    save_figure(limit_front_figure(doc), out / f"{stem}.png")
+    log.info("wrote %s.csv, .json and .png to %s", stem, out)

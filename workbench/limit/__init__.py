@@ -5,7 +5,7 @@ grid that minimises the ISO-weighted seat acceleration's mean square subject to 
 travel limit ε and the input's range is a convex QP for a linear element (the ideal
 actuator) and, for the muscle pair and the MR damper, for the convex relaxation over
 their force box; its optimum bounds every causal controller on the same window
-(docs/science.md §13). Solved by cvxpy (Clarabel) and by Ipopt through CasADi with two
+(docs/science.md §12). Solved by cvxpy (Clarabel) and by Ipopt through CasADi with two
 transcriptions (collocation, multiple shooting).
 """
 

@@ -4,7 +4,7 @@ Given the whole window of the record in advance, choose the element's input on t
 controller's sample grid (through the loop's hold and delay, :mod:`workbench.limit.
 discrete`) to minimise the mean square of the ISO-weighted seat acceleration over the
 evaluated samples subject to the input's range and |q1 − qs| ≤ ε on every evaluated
-sample (docs/science.md §13). The weighting filter is the workbench's own exact
+sample (docs/science.md §12). The weighting filter is the workbench's own exact
 discretisation (:func:`workbench.weighting.discretize`) run from its zero state on the
 sampled seat acceleration, as the loop does, so
 

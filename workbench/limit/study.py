@@ -8,7 +8,7 @@ the element, the loop's timing and the base motion. An element whose dynamics ar
 (:func:`workbench.limit.model.element_model`); any other element (the muscle pair, the MR
 damper) the convex relaxation over its force (:func:`workbench.limit.model.force_model`)
 within :meth:`workbench.actuators.base.ControlElement.force_box` at the stroke ε, held
-over each plant sample with no delay (docs/science.md §13). Both are ``bound``.
+over each plant sample with no delay (docs/science.md §12). Both are ``bound``.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ The window is the first ``length`` seconds of the design's record, started from 
 loop's state at rest (:meth:`workbench.closed_loop.ClosedLoop.initial_state`), with the
 same warm-up (``[excitation] transient``) excluded from every metric: a controller
 simulated on the same first seconds of the record has its TFE and travel on the same
-footing (docs/science.md §13).
+footing (docs/science.md §12).
 """
 
 from __future__ import annotations

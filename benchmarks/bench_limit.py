@@ -1,0 +1,113 @@
+"""Time and peak memory of the limit of performance (workbench.limit) on designs/seat_x_AT1x.toml.
+
+Part 1: the ideal actuator's bound at one ε against the window length, cvxpy (Clarabel)
+and Ipopt (multiple shooting, and collocation where asked) side by side, with the ratio
+of their times. Part 2 (``--fronts``): the bound fronts of ideal, active and semi-active,
+``--points`` each, on the default window of ``workbench limit``. Every case runs in its
+own Python process, so that its peak resident memory (``resource.getrusage`` maxrss,
+which counts the solvers' C allocations too) is its own.
+
+    python benchmarks/bench_limit.py [--lengths 20,60,130] [--ipopt-lengths 20]
+        [--epsilon 0.003] [--fronts] [--points 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DESIGN = ROOT / "designs" / "seat_x_AT1x.toml"
+
+
+def _case(kind: str, system: str, window: float, epsilon: float, solver: str, points: int) -> dict:
+    """One case in this process: its result, wall time (s) and peak RSS (MB)."""
+    from workbench.limit import StudyLimit, trace_limit_front
+    from workbench.studies import load_design
+
+    design = load_design(DESIGN)
+    t0 = time.perf_counter()
+    study = StudyLimit(design, system, window)
+    if kind == "point":
+        pt = study.solve(epsilon, solver)
+        out = {"tfe": pt.tfe, "travel": pt.travel, "status": pt.status, "message": pt.message}
+    else:
+        front = trace_limit_front(study, points, solver)
+        out = front.to_json()
+    out["seconds"] = time.perf_counter() - t0
+    out["maxrss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return out
+
+
+def _run(*args: str) -> dict:
+    cmd = [sys.executable, __file__, "--case", *args]
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if res.returncode:
+        return {"error": res.stderr.strip().splitlines()[-1:]}
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    """Parse the arguments and print the tables."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--lengths", default="20,60,130", help="window lengths, s")
+    ap.add_argument("--ipopt-lengths", default="20", help="lengths Ipopt is run on, s")
+    ap.add_argument("--collocation-lengths", default="", help="lengths collocation is run on")
+    ap.add_argument("--epsilon", type=float, default=0.003, help="travel limit, m")
+    ap.add_argument("--fronts", action="store_true", help="also the three fronts")
+    ap.add_argument("--points", type=int, default=10)
+    ap.add_argument("--window", type=float, default=30.0, help="the fronts' window, s")
+    ap.add_argument("--case", nargs=6, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.case:
+        kind, system, window, eps, solver, points = args.case
+        print(json.dumps(_case(kind, system, float(window), float(eps), solver, int(points))))
+        return
+    lengths = [float(x) for x in args.lengths.split(",") if x]
+    ipopt = {float(x) for x in args.ipopt_lengths.split(",") if x}
+    coll = {float(x) for x in args.collocation_lengths.split(",") if x}
+    eps = args.epsilon
+    print(f"ideal bound at epsilon {eps * 1e3:g} mm, seat_x_AT1x (first S s of the record)")
+    print("window s | solver | TFE | travel mm | status | time s | peak MB | time / cvxpy")
+    for length in lengths:
+        base = _run("point", "ideal", str(length), str(eps), "cvxpy", "0")
+        rows = [("cvxpy", base)]
+        for solver, which in (("multiple_shooting", ipopt), ("collocation", coll)):
+            if length in which:
+                rows.append((solver, _run("point", "ideal", str(length), str(eps), solver, "0")))
+        for solver, r in rows:
+            if "error" in r:
+                print(f"{length:g} | {solver} | error {r['error']}")
+                continue
+            ratio = r["seconds"] / base["seconds"] if "seconds" in base else float("nan")
+            tfe = "-" if r["tfe"] is None else f"{r['tfe']:.7f}"
+            tr = "-" if r["travel"] is None else f"{r['travel'] * 1e3:.4f}"
+            print(
+                f"{length:g} | {solver} | {tfe} | {tr} | {r['status']} | {r['seconds']:.1f} | "
+                f"{r['maxrss_mb']:.0f} | {ratio:.2f}"
+            )
+    if not args.fronts:
+        return
+    print(f"\nbound fronts, {args.points} points, window {args.window:g} s, cvxpy")
+    total = 0.0
+    for system in ("ideal", "active", "semi-active"):
+        r = _run("front", system, str(args.window), "0", "cvxpy", str(args.points))
+        if "error" in r:
+            print(f"{system}: error {r['error']}")
+            continue
+        total += r["seconds"]
+        ok = [p for p in r["points"] if p["status"] == "optimal"]
+        print(
+            f"{system}: {r['seconds']:.1f} s, peak {r['maxrss_mb']:.0f} MB, {len(ok)} optimal; "
+            + ", ".join(f"{p['travel'] * 1e3:.2f} mm/{p['tfe']:.3f}" for p in ok)
+        )
+    print(f"all fronts: {total:.1f} s")
+
+
+if __name__ == "__main__":
+    main()

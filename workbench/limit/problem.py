@@ -53,7 +53,15 @@ class LimitProblem(Protocol):
     kind: str
 
     def solve(self, epsilon: float, solver: str = "cvxpy") -> LimitPoint:
-        """The limit at travel limit ``epsilon`` (m) by ``solver``."""
+        """The limit at travel limit ``epsilon`` (m) by ``solver``.
+
+        Parameters
+        ----------
+        epsilon
+            Travel limit ε, m.
+        solver
+            The route, e.g. ``cvxpy``.
+        """
         ...
 
 

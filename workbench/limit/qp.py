@@ -11,6 +11,7 @@ magnitudes under zero input (:attr:`workbench.limit.problem.LinearLimit.scales`)
 from __future__ import annotations
 
 import time
+import warnings
 from typing import Any
 
 import cvxpy as cp
@@ -66,6 +67,13 @@ def _expressions(problem: Any) -> dict[str, Any]:
     return {"u": us, "scale": su, "cons": cons, "aw": aw, "d": d, "i0": i0}
 
 
+def _solve(prob: cp.Problem) -> None:
+    """Clarabel at :data:`CLARABEL_OPTIONS`; an inaccurate optimum is told by its status."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+        prob.solve(solver=cp.CLARABEL, **CLARABEL_OPTIONS)
+
+
 def _status(prob: cp.Problem) -> str:
     if prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         return "optimal"
@@ -97,7 +105,7 @@ def solve_qp(problem: Any, epsilon: float) -> LimitPoint:
     scale = 1.0 / (problem.aw_base * np.sqrt(ne))
     prob = cp.Problem(cp.Minimize(cp.sum_squares(e["aw"][i0:] * scale)), cons)
     try:
-        prob.solve(solver=cp.CLARABEL, **CLARABEL_OPTIONS)
+        _solve(prob)
     except cp.error.SolverError as err:
         return LimitPoint(
             epsilon,
@@ -156,7 +164,7 @@ def least_travel(problem: Any) -> tuple[float, str]:
     cons = [*e["cons"], cp.abs(e["d"][e["i0"] :]) <= t]
     prob = cp.Problem(cp.Minimize(t * 1e3), cons)
     try:
-        prob.solve(solver=cp.CLARABEL, **CLARABEL_OPTIONS)
+        _solve(prob)
     except cp.error.SolverError as err:
         return float("nan"), str(err)
     if _status(prob) != "optimal":

@@ -76,7 +76,8 @@ def epsilon_range(study: Any, points: int, solver: str = "cvxpy") -> tuple[np.nd
     Returns
     -------
     tuple
-        (ε values in m, a dict with ``least`` and ``loosest`` in m).
+        (ε values in m, a dict with ``least`` and ``loosest`` in m and ``loose_point``,
+        the optimum at the free stroke).
     """
     if int(points) < 2:
         raise InputError(f"--points {points}: a front needs at least 2 points")
@@ -92,7 +93,8 @@ def epsilon_range(study: Any, points: int, solver: str = "cvxpy") -> tuple[np.nd
     lowest = least * (1 + LEAST_MARGIN)
     if highest <= lowest:
         highest = lowest * 1.01
-    return np.linspace(lowest, highest, int(points)), {"least": least, "loosest": highest}
+    info = {"least": least, "loosest": highest, "loose_point": loose}
+    return np.linspace(lowest, highest, int(points)), info
 
 
 def trace_limit_front(
@@ -116,9 +118,24 @@ def trace_limit_front(
     """
     t0 = time.perf_counter()
     eps, info = epsilon_range(study, points, solver)
+    loose = info.pop("loose_point")
     out = []
     for k, e in enumerate(eps, start=1):
-        pt = study.solve(float(e), solver)
+        if k == len(eps) and loose.status == "optimal" and loose.travel == e:
+            # the loosest optimum keeps its travel: it is the optimum at ε = that travel
+            pt = LimitPoint(
+                float(e),
+                loose.tfe,
+                loose.travel,
+                "optimal",
+                loose.kind,
+                loose.solver,
+                loose.seconds,
+                loose.commands,
+                loose.message,
+            )
+        else:
+            pt = study.solve(float(e), solver)
         out.append(pt)
         if progress is not None:
             tfe = "-" if pt.tfe is None else f"{pt.tfe:.4f}"

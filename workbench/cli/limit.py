@@ -18,8 +18,9 @@ from workbench.studies import SYSTEMS, load_design
 
 __all__ = ["add_parser", "cmd_limit", "DEFAULT_WINDOW_S"]
 
-#: Default window, s: the first 30 s of the record (20 s evaluated after a 10 s warm-up).
-DEFAULT_WINDOW_S = 30.0
+#: Default window, s: the first 20 s of the record (10 s evaluated after a 10 s warm-up;
+#: on AT1x about 20 s and 0.6 GB a point, benchmarks/README.md).
+DEFAULT_WINDOW_S = 20.0
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:

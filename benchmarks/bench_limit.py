@@ -21,15 +21,15 @@ import sys
 import time
 from pathlib import Path
 
+from workbench.limit import StudyLimit, trace_limit_front
+from workbench.studies import load_design
+
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs" / "seat_x_AT1x.toml"
 
 
 def _case(kind: str, system: str, window: float, epsilon: float, solver: str, points: int) -> dict:
     """One case in this process: its result, wall time (s) and peak RSS (MB)."""
-    from workbench.limit import StudyLimit, trace_limit_front
-    from workbench.studies import load_design
-
     design = load_design(DESIGN)
     t0 = time.perf_counter()
     study = StudyLimit(design, system, window)

@@ -243,7 +243,16 @@ FLOORS = {
         "stability",
         "evaluation",
     },
-    5: {"design_space", "pareto", "verify", "constant_input", "stationary", "lq", "lq_sampled"},
+    5: {
+        "design_space",
+        "pareto",
+        "limit",
+        "verify",
+        "constant_input",
+        "stationary",
+        "lq",
+        "lq_sampled",
+    },
     6: {
         "studies",
         "robust",

@@ -69,6 +69,7 @@ def corrected_point(
     iters = 0
     target = eps * (1 - TRAVEL_TOL / 2)  # aim inside the accepted band below ε
     for j, xi0 in enumerate(starts):
+        problem.inside.at_start(j + 1, len(starts))
         own = None if gaps is None or j >= len(gaps) else gaps[j]
         eps_nlp = target + (problem.ks_gap if own is None else own)
         ev, gap, it = _corrected(problem, eps, xi0, eps_nlp, least_travel)
@@ -98,7 +99,8 @@ def _corrected(
     ev, gap, iters = None, None, 0
     L = problem.travel_limit
     target = eps * (1 - TRAVEL_TOL / 2)
-    for _ in range(problem.settings.corrections + 1):
+    for c in range(problem.settings.corrections + 1):
+        problem.inside.at_correction(c, eps_nlp)
         xi, it, status, ks = problem.solve(eps_nlp, xi0, least_travel)
         iters += it
         ev = problem.evaluate_theta(problem.gains(xi))

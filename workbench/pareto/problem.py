@@ -2,18 +2,15 @@
 
 :class:`ParetoProblem` holds the NLP (the transcription's TFE and KS travel, the margin
 constraints, Ipopt), the outer ε corrections against the exact model, the polish and the
-exact model itself; :func:`workbench.pareto.tracer.trace_anchors_and_sweep` walks it
-over ε (:meth:`ParetoProblem.trace`).
+exact model itself; :class:`workbench.pareto.tracer.EpsilonTracer` walks it over ε
+(:meth:`ParetoProblem.trace`, :func:`workbench.pareto.points_log.trace_front`).
 """
 
 from __future__ import annotations
 
 import logging
-import math
-import time
 from collections.abc import Callable
 from dataclasses import replace
-from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -24,11 +21,12 @@ from workbench.design_space import DesignSpace
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation, GainEvaluator
 from workbench.pareto.corrections import corrected_point
-from workbench.pareto.finish import finish_front, front_point, report_point
+from workbench.pareto.points_log import PointsLog, trace_front
 from workbench.pareto.polish import compass_search
-from workbench.pareto.results import Front, FrontPoint
+from workbench.pareto.progress import IpoptIterations, PointProgress
+from workbench.pareto.results import Front
 from workbench.pareto.settings import TRAVEL_TOL, ParetoSettings, is_budget
-from workbench.pareto.tracer import EpsilonTracer, TracerDefaults
+from workbench.pareto.tracer import TracerDefaults
 from workbench.pareto.transcription import (
     Transcribed,
     Transcription,
@@ -116,6 +114,9 @@ class ParetoProblem(TracerDefaults):
         self.settings = settings
         self.travel_limit = travel_limit
         self.progress = progress or log.info
+        #: Where the point being solved is (:class:`workbench.pareto.progress.PointProgress`).
+        self.inside = PointProgress(self.progress)
+        self.carried = ("ks_gap",)  # from point to point of a trace (a resume restores it)
         self.design = design
         self.travel_kind = travel_kind
         self.spread_motions = list(spread_motions or [])
@@ -373,7 +374,10 @@ class ParetoProblem(TracerDefaults):
             "ipopt.sb": "yes",
             "show_eval_warnings": False,  # NaN from diverging trial gains: Ipopt backtracks
         }
-        self.solver = ca.nlpsol("pareto", "ipopt", nlp, opts)
+        self._iterations = IpoptIterations(nlp, self.inside)  # reads the iterates only
+        self.solver = ca.nlpsol(
+            "pareto", "ipopt", nlp, opts | {"iteration_callback": self._iterations}
+        )
         self.lbw, self.ubw = tr.lbw, tr.ubw
         nm, nd = self.n_margins, tr.n_dynamics
         self.lbg = [0.0] * nd + [-np.inf] + [-np.inf] * nm
@@ -474,6 +478,7 @@ class ParetoProblem(TracerDefaults):
         """
         theta = np.asarray(theta, dtype=float).ravel()
         self.evaluations += 1
+        self.inside.at_evaluation()
         ev = self.evaluator_at(theta)(*self.space.gains(theta))
         design = self.space.design(theta)
         return replace(ev, design=design) if design else ev
@@ -754,6 +759,7 @@ class ParetoProblem(TracerDefaults):
         system: str,
         passive: dict[str, float] | None = None,
         epsilons: list[float] | None = None,
+        points_log: PointsLog | None = None,
     ) -> Front:
         """Trace the front: both anchors, then ε spread between them (warm-started).
 
@@ -772,27 +778,13 @@ class ParetoProblem(TracerDefaults):
             Travel limits ε (m) to solve the NLP at instead of the anchors and the even
             spread (``workbench pareto --epsilon``): one point each, in the given order,
             from the stiff corners, seeded random starts and the previous point.
+        points_log
+            Where each point is written as it finishes; with points read back, the trace
+            goes on after them (:func:`workbench.pareto.points_log.trace_front`).
 
         Returns
         -------
         Front
             The front, its points flagged, spread over fresh records, delay-checked.
         """
-        self.reset()
-        e0 = self.evaluations  # the front counts its own evaluations only
-        s = self.settings
-        t_start = time.perf_counter()
-        n = len(epsilons) if epsilons else s.points
-
-        def record(no: int, eps: float, answer: Any, iters: int, t0: float) -> FrontPoint:
-            fp = front_point(self, no, eps, answer, iters, t0)
-            report_point(self, system, n, fp)
-            return fp
-
-        def failed(no: int) -> FrontPoint:
-            nan = math.nan
-            return FrontPoint(no, nan, nan, nan, nan, nan, "failed", nan)
-
-        tracer = EpsilonTracer(self, self.travel_limit, n, s.starts, s.seed, record, failed)
-        points = tracer.trace() if epsilons is None else tracer.at_epsilons(epsilons)
-        return finish_front(self, system, passive, points, t_start, e0)
+        return trace_front(self, system, passive, epsilons, points_log)

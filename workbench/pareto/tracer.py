@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -23,7 +23,7 @@ import numpy as np
 from workbench.errors import InputError
 from workbench.pareto.settings import TRAVEL_TOL
 
-__all__ = ["TracedProblem", "TracerDefaults", "EpsilonTracer"]
+__all__ = ["TracedProblem", "TracerDefaults", "EpsilonTracer", "Finished"]
 
 #: (point number, ε (m), answer or ``None``, Ipopt iterations, start time (s)) -> a point.
 Record = Callable[[int, float, Any, int, float], Any]
@@ -128,15 +128,78 @@ class TracedProblem(Protocol):
         """
         ...
 
+    def begin_point(self, no: int, eps: float) -> None:
+        """Called as the solve of a point begins (for progress inside it).
+
+        Parameters
+        ----------
+        no : int
+            Point number.
+        eps : float
+            Its travel bound ε, m (NaN for No. 1 before its travel is known).
+        """
+        ...
+
+    def trace_state(self) -> dict[str, Any]:
+        """What the problem carries from one point to the next (JSON), to resume."""
+        ...
+
+    def restore_state(self, state: dict[str, Any]) -> None:
+        """Take back what :meth:`trace_state` gave (a resumed trace).
+
+        Parameters
+        ----------
+        state : dict
+            What :meth:`trace_state` returned after the last finished point.
+        """
+        ...
+
+
+@dataclass(frozen=True)
+class Finished:
+    """A finished point as the tracer carries it on (what a resumed trace restores).
+
+    Attributes
+    ----------
+    point
+        The point (what ``record`` made of the answer).
+    answer
+        The problem's answer (``None``: none; or not needed to walk on).
+    gap
+        The KS gap (m) the tracer carries with the point, or ``None``.
+    rng
+        The random generator's state after the point (``bit_generator.state``).
+    state
+        The problem's :meth:`TracedProblem.trace_state` after the point.
+    """
+
+    point: Any
+    answer: Any
+    gap: float | None
+    rng: dict[str, Any]
+    state: dict[str, Any]
+
 
 class TracerDefaults:
     """The hooks of :class:`TracedProblem` a problem may leave as they are.
 
     No corner starts, no fall-back for No. 1, no extra starts for No. N, nothing to
-    report after it, no KS gap brought along.
+    report after it, no KS gap brought along, no progress inside a point, nothing carried
+    from point to point.
+
+    Attributes
+    ----------
+    inside
+        The progress inside a point (:class:`workbench.pareto.progress.PointProgress`),
+        or ``None``.
+    carried
+        Names of the attributes the problem carries from one point to the next (a
+        resumed trace sets them back, :meth:`restore_state`).
     """
 
     last_gap: float | None = None
+    inside: Any = None
+    carried: tuple[str, ...] = ()
 
     def corner_starts(self) -> list[np.ndarray]:
         """No corner starts.
@@ -184,6 +247,40 @@ class TracerDefaults:
             Its point number.
         """
 
+    def begin_point(self, no: int, eps: float) -> None:
+        """The progress inside a point starts over (where the problem keeps one, ``inside``).
+
+        Parameters
+        ----------
+        no : int
+            Point number.
+        eps : float
+            Its travel bound ε, m.
+        """
+        if self.inside is not None:
+            self.inside.begin(no, eps)
+
+    def trace_state(self) -> dict[str, Any]:
+        """The attributes :attr:`carried` names, as they are.
+
+        Returns
+        -------
+        dict
+            ``{name: value}`` (JSON values).
+        """
+        return {name: getattr(self, name) for name in self.carried}
+
+    def restore_state(self, state: dict[str, Any]) -> None:
+        """The attributes :attr:`carried` names, set back.
+
+        Parameters
+        ----------
+        state : dict
+            What :meth:`trace_state` returned.
+        """
+        for name in self.carried:
+            setattr(self, name, state[name])
+
 
 @dataclass
 class EpsilonTracer:
@@ -208,6 +305,12 @@ class EpsilonTracer:
     retry_on_tie
         Fresh random starts also where the warm-started answer only ties with the
         previous point (the robust front), not only where it is worse (the nominal one).
+    finished
+        Called with each point as it is finished (:class:`Finished`), e.g. to write it.
+    resumed
+        The points an earlier trace finished, in the order it finished them (No. 1,
+        No. N, No. 2 …): :meth:`trace` walks on after them as it would have walked on
+        then (their answers, gaps, the generator's and the problem's state).
     """
 
     problem: TracedProblem
@@ -218,6 +321,15 @@ class EpsilonTracer:
     record: Record
     failed: Callable[[int], Any]
     retry_on_tie: bool = False
+    finished: Callable[[Finished], None] | None = None
+    resumed: list[Finished] = field(default_factory=list)
+
+    def _done(self, point: Any, answer: Any, gap: float | None, rng: np.random.Generator) -> Any:
+        """Hand a finished point to :attr:`finished`; the point."""
+        if self.finished is not None:
+            state = self.problem.trace_state()
+            self.finished(Finished(point, answer, gap, rng.bit_generator.state, state))
+        return point
 
     def trace(self) -> list[Any]:
         """Both anchors, then ε spread between them (warm-started).
@@ -230,21 +342,37 @@ class EpsilonTracer:
         pb, n, L = self.problem, self.points, self.travel_limit
         pb.reset()
         rng = np.random.default_rng(self.seed)
-        t0 = time.perf_counter()
-        first, it1, gap_first = self._first(rng)
-        fp1 = self.record(1, first.travel if first is not None else math.nan, first, it1, t0)
-        t0 = time.perf_counter()
-        starts_last = pb.random_starts(self.starts, rng)
-        if first is not None:
-            starts_last.append(pb.start_of(first))
-        extra, it_extra = pb.limit_starts()
-        last, itn = pb.solve_at(L, starts_last + extra)
-        gap_last = pb.last_gap
-        fpn = self.record(n, L, last, itn + it_extra, t0)
-        pb.after_limit(last, n)
+        done = list(self.resumed)
+        if len(done) > n:
+            raise InputError(f"resume: {len(done)} finished points for a front of {n}")
+        if done:  # walk on as the trace that finished them would have
+            rng.bit_generator.state = done[-1].rng
+            pb.restore_state(done[-1].state)
+        if done:
+            first, gap_first, fp1 = done[0].answer, done[0].gap, done[0].point
+        else:
+            t0 = time.perf_counter()
+            pb.begin_point(1, math.nan)
+            first, it1, gap_first = self._first(rng)
+            fp1 = self.record(1, first.travel if first is not None else math.nan, first, it1, t0)
+            self._done(fp1, first, gap_first, rng)
+        if len(done) > 1:
+            last, gap_last, fpn = done[1].answer, done[1].gap, done[1].point
+        else:
+            t0 = time.perf_counter()
+            pb.begin_point(n, L)
+            starts_last = pb.random_starts(self.starts, rng)
+            if first is not None:
+                starts_last.append(pb.start_of(first))
+            extra, it_extra = pb.limit_starts()
+            last, itn = pb.solve_at(L, starts_last + extra)
+            gap_last = pb.last_gap
+            fpn = self.record(n, L, last, itn + it_extra, t0)
+            pb.after_limit(last, n)
+            self._done(fpn, last, gap_last, rng)
         points = [fp1]
         if first is not None and last is not None:
-            points += self._sweep(first, gap_first, last, gap_last, rng)
+            points += self._sweep(first, gap_first, last, gap_last, rng, done[2:])
         else:  # without both anchors there is no ε range to sweep
             points += [self.failed(j) for j in range(2, n)]
         points.append(fpn)
@@ -282,16 +410,23 @@ class EpsilonTracer:
         last: Any,
         gap_last: float | None,
         rng: np.random.Generator,
+        done: list[Finished] | None = None,
     ) -> list[Any]:
-        """Points No. 2 … N − 1: ε spread between the anchors' travels."""
+        """Points No. 2 … N − 1: ε spread between the anchors' travels (after ``done``)."""
         pb, obj = self.problem, self.problem.objective_of
         points = []
         prev, gap_prev = first, gap_first
+        done = done or []
         # No. N may stop short of the limit when the least objective needs less travel
         # than allowed (a semi-active seat).
         eps_top = min(last.travel, self.travel_limit)
         for j, eps in enumerate(np.linspace(first.travel, eps_top, self.points)[1:-1], 2):
+            if j - 2 < len(done):  # finished by the trace resumed; the last is warm-started from
+                points.append(done[j - 2].point)
+                prev, gap_prev = done[j - 2].answer, done[j - 2].gap
+                continue
             t0 = time.perf_counter()
+            pb.begin_point(j, float(eps))
             # Warm starts from both neighbours, each with the KS gap of its own point;
             # fresh random starts if both fail or end worse than the previous point,
             # which is feasible here too (its travel is below this ε). If they all do,
@@ -309,7 +444,7 @@ class EpsilonTracer:
                     res, gap = again, pb.last_gap
                 if res is None or obj(res) > obj(prev):
                     res, gap = prev, gap_prev
-            points.append(self.record(j, float(eps), res, it, t0))
+            points.append(self._done(self.record(j, float(eps), res, it, t0), res, gap, rng))
             prev, gap_prev = res, gap
         return points
 
@@ -339,6 +474,7 @@ class EpsilonTracer:
         points, prev = [], None
         for no, eps in enumerate(eps_list, 1):
             t0 = time.perf_counter()
+            pb.begin_point(no, eps)
             starts = corners + pb.random_starts(self.starts, rng)
             if prev is not None:
                 starts.insert(0, pb.start_of(prev))

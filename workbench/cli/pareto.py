@@ -10,6 +10,7 @@ from typing import Any
 from workbench.cli.common import log, output_lock, print_json
 from workbench.errors import InputError
 from workbench.idealisations import VARIANTS, trace_variants, write_variants
+from workbench.pareto.points_log import PointsLog, points_path
 from workbench.report import write_front, write_grid_check
 from workbench.robust import OBJECTIVES, RobustProblem
 from workbench.robust_front import parse_robust
@@ -55,6 +56,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="transcription of the NLP (default: the design's)",
     )
     p.add_argument("--points", type=int, help="override the number of points")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the front from the points already written to --out's "
+        "points_<system>.jsonl (same design file, system and settings); the result equals "
+        "an uninterrupted trace",
+    )
     p.add_argument("--starts", type=int, help="override the random starts per anchor")
     p.add_argument(
         "--check-grid",
@@ -139,7 +147,11 @@ def cmd_pareto(args: argparse.Namespace) -> int:
             raise InputError("--idealisations traces one design's fronts: not with --robust")
         if args.epsilon is not None:
             raise InputError("--epsilon solves one design's NLP: not with --robust")
+        if getattr(args, "resume", False):
+            raise InputError("--resume continues one design's front: not with --robust")
         return cmd_robust(args)
+    if getattr(args, "resume", False) and args.epsilon is not None:
+        raise InputError("--resume continues a traced front: not with --epsilon")
     epsilons = parse_epsilons(args.epsilon) if args.epsilon is not None else None
     design = load_design(args.design)
     if args.system == "passive" and args.idealisations:
@@ -222,6 +234,7 @@ def _pareto(args: argparse.Namespace, design: Any, out: Path) -> int:
         args.system,
         passive={k: passive[k] for k in ("tfe", "travel", "travel_rms")},
         epsilons=getattr(args, "epsilons", None),
+        points_log=_points_log(args, design, problem, out),
     )
     tag = f"{args.system}_epsilon" if getattr(args, "epsilons", None) else None
     path = write_front(design, front, out, tag)
@@ -249,6 +262,23 @@ def _pareto(args: argparse.Namespace, design: Any, out: Path) -> int:
         log.error("the check found front points beaten by more than 1 %% in TFE")
         return 1
     return 1 if len(failed) == len(front.points) else 0
+
+
+def _points_log(args: argparse.Namespace, design: Any, problem: Any, out: Path) -> Any:
+    """The trace's points file (``--resume``: read back and checked), or ``None`` for
+    ``--epsilon``."""
+    if getattr(args, "epsilons", None):
+        return None
+    header = PointsLog.make_header(
+        design.name, args.system, Path(design.path).read_bytes(), problem.settings
+    )
+    path = points_path(out, args.system)
+    if getattr(args, "resume", False):
+        log_ = PointsLog.resume(path, header)
+        log.info("resuming from %s: %d points finished", path, len(log_.entries))
+        return log_
+    log.info("each finished point is written to %s", path)
+    return PointsLog.begin(path, header)
 
 
 def _grid_check(args: argparse.Namespace, design: Any, problem: Any, front: Any, out: Path) -> Any:

@@ -33,8 +33,9 @@ class PointProgress:
     ----------
     progress : callable
         Called with each progress line (stderr in the CLI).
-    interval : float
-        Least time between two lines, s.
+    interval : float, optional
+        Least time between two lines, s (default :data:`PROGRESS_INTERVAL_S`, read as the
+        line is due).
 
     Attributes
     ----------
@@ -44,9 +45,7 @@ class PointProgress:
         Points of the front.
     """
 
-    def __init__(
-        self, progress: Callable[[str], None], interval: float = PROGRESS_INTERVAL_S
-    ) -> None:
+    def __init__(self, progress: Callable[[str], None], interval: float | None = None) -> None:
         self.progress = progress
         self.interval = interval
         self.label = ""
@@ -111,7 +110,8 @@ class PointProgress:
 
     def _tick(self) -> None:
         now = time.perf_counter()
-        if not self.label or now - self._said < self.interval:
+        interval = PROGRESS_INTERVAL_S if self.interval is None else self.interval
+        if not self.label or now - self._said < interval:
             return
         self._said = now
         eps = "" if math.isnan(self.eps) else f", ε {self.eps * 1e3:.2f} mm"

@@ -100,7 +100,7 @@ def _corrected(
     L = problem.travel_limit
     target = eps * (1 - TRAVEL_TOL / 2)
     for c in range(problem.settings.corrections + 1):
-        problem.inside.at_correction(c, eps_nlp)
+        problem.inside.at_correction(c, eps_nlp, least_travel)
         xi, it, status, ks = problem.solve(eps_nlp, xi0, least_travel)
         iters += it
         ev = problem.evaluate_theta(problem.gains(xi))

@@ -115,7 +115,7 @@ class ParetoProblem(TracerDefaults):
         self.travel_limit = travel_limit
         self.progress = progress or log.info
         #: Where the point being solved is (:class:`workbench.pareto.progress.PointProgress`).
-        self.inside = PointProgress(self.progress)
+        self.inside = PointProgress(lambda line: self.progress(line))
         self.carried = ("ks_gap",)  # from point to point of a trace (a resume restores it)
         self.design = design
         self.travel_kind = travel_kind

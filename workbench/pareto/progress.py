@@ -66,6 +66,7 @@ class PointProgress:
         self.t0 = self._said = time.perf_counter()
         self.start, self.starts, self.correction, self.eps_nlp = 0, 0, 0, math.nan
         self.iteration, self.objective, self.evaluations = 0, math.nan, 0
+        self.least_travel = False
 
     def at_start(self, j: int, count: int) -> None:
         """Start ``j`` (from 1) of ``count`` begins.
@@ -79,7 +80,7 @@ class PointProgress:
         """
         self.start, self.starts = j, count
 
-    def at_correction(self, c: int, eps_nlp: float) -> None:
+    def at_correction(self, c: int, eps_nlp: float, least_travel: bool = False) -> None:
         """The NLP is solved for the ``c``-th time of a start (0: before any correction).
 
         Parameters
@@ -88,8 +89,12 @@ class PointProgress:
             ε corrections so far.
         eps_nlp : float
             The NLP's travel bound, m.
+        least_travel : bool
+            The NLP minimises the travel (No. 1; its objective is the travel over the
+            limit), not TFE.
         """
         self.correction, self.eps_nlp, self.iteration = c, eps_nlp, 0
+        self.least_travel = least_travel
 
     def at_iteration(self, objective: float) -> None:
         """Ipopt finished an iteration.
@@ -115,9 +120,10 @@ class PointProgress:
             return
         self._said = now
         eps = "" if math.isnan(self.eps) else f", ε {self.eps * 1e3:.2f} mm"
+        nlp = "least travel" if self.least_travel else f"NLP ε {self.eps_nlp * 1e3:.3f} mm"
         self.progress(
             f"  {self.label} point {self.no}/{self.of}{eps}: start {self.start}/{self.starts}, "
-            f"ε correction {self.correction} (NLP ε {self.eps_nlp * 1e3:.3f} mm), Ipopt "
+            f"ε correction {self.correction} ({nlp}), Ipopt "
             f"iteration {self.iteration}, objective {self.objective:.6g}, "
             f"{self.evaluations} exact evaluations ({now - self.t0:.0f} s)"
         )

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from workbench.evaluation import GainEvaluation
+from workbench.pareto.flat import penalty
 from workbench.pareto.settings import TRAVEL_TOL
 
 __all__ = ["corrected_point"]
@@ -82,7 +83,8 @@ def corrected_point(
                 continue
             if gap is not None:
                 problem.ks_gap = gap
-            key, best_key = ev.tfe, (best.tfe if best else math.inf)
+            key = ev.tfe + penalty(problem, problem.theta_of(ev))  # the flat direction's rule
+            best_key = best.tfe + penalty(problem, problem.theta_of(best)) if best else math.inf
         if key < best_key:
             best, best_gap = ev, gap
     if best is not None:

@@ -25,6 +25,7 @@ from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation, GainEvaluator
 from workbench.pareto.corrections import corrected_point
 from workbench.pareto.finish import finish_front, front_point, report_point
+from workbench.pareto.flat import detect, penalty_expr
 from workbench.pareto.polish import compass_search
 from workbench.pareto.results import Front, FrontPoint
 from workbench.pareto.settings import TRAVEL_TOL, ParetoSettings, is_budget
@@ -356,9 +357,10 @@ class ParetoProblem(TracerDefaults):
         self.transcribed: Transcribed = self.transcription.build(self, xi)
         tr = self.transcribed
         tfe, ks = tr.tfe, tr.ks
+        self.flat_index = detect(self)  # c_s beside k1: docs/science.md §6, the flat direction
         g_margin = [] if self.margins is None else [self.margins(k)]
         # Objective: TFE, or the travel (relative) for anchor No. 1.
-        f = (1 - mode) * tfe + mode * ks / self.travel_limit
+        f = (1 - mode) * (tfe + penalty_expr(self, xi)) + mode * ks / self.travel_limit
         g = ca.vertcat(*tr.dynamics, (ks - eps) / self.travel_limit * (1 - mode), *g_margin)
         nlp = {"x": tr.w, "f": f, "g": g, "p": ca.vertcat(eps, mode)}
         opts = {

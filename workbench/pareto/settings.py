@@ -11,6 +11,7 @@ import numpy as np
 from workbench import defaults as D
 from workbench.errors import InputError
 from workbench.evaluation import MarginRule
+from workbench.pareto.flat import FLAT_PENALTY
 from workbench.pareto.transcription import TRANSCRIPTIONS
 
 __all__ = ["ParetoSettings", "TRAVEL_TOL", "is_budget"]
@@ -83,6 +84,9 @@ class ParetoSettings:
         ``((name, lo, hi), ...)`` of every parameter of a controller structure other
         than eq. 4.14's (:mod:`workbench.controller_structure`), in its order; empty for
         the default, whose gains' bounds are ``k1_bounds``, ``k2_bounds``.
+    flat_penalty
+        Weight μ (TFE units) of the rule that prefers the seat's spring where c_s and
+        the deflection gain are one direction (:mod:`workbench.pareto.flat`); 0: no rule.
     """
 
     k1_bounds: tuple[float, float]
@@ -104,6 +108,7 @@ class ParetoSettings:
     design_bounds: tuple[tuple[str, float, float], ...] = ()
     controlled: bool = True
     controller_bounds: tuple[tuple[str, float, float], ...] = ()
+    flat_penalty: float = FLAT_PENALTY
 
     def __post_init__(self) -> None:
         for name, (lo, hi) in (("k1", self.k1_bounds), ("k2", self.k2_bounds)):
@@ -120,6 +125,8 @@ class ParetoSettings:
         MarginRule(self.min_damping, self.extra_delay, self.margin)  # checks them
         if not self.smoothing > 0:
             raise InputError(f"[pareto] smoothing: {self.smoothing} must be > 0")
+        if not (math.isfinite(self.flat_penalty) and self.flat_penalty >= 0):
+            raise InputError(f"[pareto] flat_penalty: {self.flat_penalty}; expected >= 0")
         if self.polish is not None and not is_budget(self.polish):
             raise InputError(f"[pareto] polish: {self.polish!r}; expected an integer >= 0")
         if not self.controlled and not self.design_bounds:

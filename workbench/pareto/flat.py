@@ -11,10 +11,14 @@ lagged one and the two are not the same; how far they are is measured, not assum
 **Detection** (:func:`flatness`). At the reference vector of the box (every gain zero,
 the seat's parameters at the design's values within their bounds, a filter's corner at
 its geometric mid-range) the columns of the NLP's own derivatives by c_s and by k1 —
-the rows [TFE / TFE, KS travel / ε_ref, ζ_KS rows of the margin rule] (single shooting,
-exact algorithmic derivatives) — are compared in the variables' own units: the direction
-is flat where ‖J_cs + J_k1‖ ≤ :data:`FLAT_TOL` ‖J_cs‖ (the two effects cancel along
-(δc_s, δk1) = (1, 1) N/m, i.e. the columns are collinear with ratio −1 to the tolerance).
+the rows [TFE / TFE, KS travel / L] of the objective and the travel constraint (single
+shooting, exact algorithmic derivatives; L the travel limit) — are compared in the
+variables' own units: the direction is flat where ‖J_cs + J_k1‖ ≤ :data:`FLAT_TOL` ‖J_cs‖
+(the two effects cancel along (δc_s, δk1) = (1, 1) N/m: the columns are collinear with
+ratio −1 to the tolerance). The margin rule's rows are left out on purpose: they tell
+the two apart (the lagged stiffness moves the modes' damping differently, 5–12 % on a
+1 kHz actuator), so where the margin binds it cuts the line at a point and the answer is
+unique without a rule; where it does not bind only the objective and the travel count.
 
 **The rule** where it is flat: prefer the passive element. The NLP's objective gains
 μ (ξ_k1 − ξ_k1(0))², ξ the NLP's scaled variable of k1 and ξ_k1(0) the image of k1 = 0,
@@ -107,8 +111,6 @@ def flatness(problem: Any, theta: np.ndarray | None = None) -> float | None:
     vals = np.asarray(problem.shooting.output(xi), dtype=float).ravel()
     jac = np.asarray(problem.shooting.jacobian(xi), dtype=float).reshape(2, space.size)
     rows = jac / np.array([[vals[0]], [problem.travel_limit]])
-    if problem.margins is not None:
-        rows = np.vstack([rows, np.asarray(problem.margins.jacobian(theta), dtype=float)])
     per_value = rows / space.derivative(xi)  # d row / d value (N/m for both)
     j = space.names.index("cs")
     a, b = per_value[:, j], per_value[:, i]

@@ -31,14 +31,22 @@ def short_text(duration: str = "12.0", transient: str = "2.0") -> str:
 
 
 def ideal_design(tmp_path, bandwidth: float, name: str) -> Path:
-    """The short design's ideal actuator at a bandwidth (Hz) with c_s free."""
-    text = short_text().replace(
+    """The AT1x design on an 8 s record (2 s transient), its ideal actuator at a
+    bandwidth (Hz) with c_s free."""
+    text = short_text("8.0").replace(
         "bandwidth_hz = 10.0 ",
         f"bandwidth_hz = {bandwidth}\ndesign_bounds = {{ cs = [2000.0, 40000.0] }}\n# ",
     )
     path = tmp_path / name
     path.write_text(text)
     return path
+
+
+@pytest.fixture(scope="module")
+def fast(tmp_path_factory):
+    """The ideal actuator of 1 kHz with c_s free beside k1, k2: its ParetoProblem."""
+    path = ideal_design(tmp_path_factory.mktemp("fast"), 1000.0, "fast.toml")
+    return load_design(path).pareto_problem("ideal")
 
 
 def test_the_codesigned_semi_active_point_is_no_worse_than_the_controller_only_one(tmp_path):
@@ -87,10 +95,9 @@ def _fd_flatness(problem, theta):
     return float(np.linalg.norm(cols[0] + cols[1]) / np.linalg.norm(cols[0]))
 
 
-def test_the_flat_direction_is_detected_where_the_force_is_commanded(tmp_path):
+def test_the_flat_direction_is_detected_where_the_force_is_commanded(tmp_path, fast):
     """An ideal actuator of 1 kHz: c_s and −k1 one direction (≤ FLAT_TOL), the measure
     equal to central differences; the design's 10 Hz actuator lags: distinct (0.23)."""
-    fast = load_design(ideal_design(tmp_path, 1000.0, "fast.toml")).pareto_problem("ideal")
     theta = reference_theta(fast)
     assert theta[0] == 0.0 and theta[2] == 15000.0  # gains zero, the design's c_s
     r = flatness(fast)
@@ -103,10 +110,14 @@ def test_the_flat_direction_is_detected_where_the_force_is_commanded(tmp_path):
     assert r10 == pytest.approx(_fd_flatness(slow, reference_theta(slow)), rel=1e-3)
 
 
-def test_the_rule_makes_the_answer_unique(tmp_path):
+def test_the_rule_makes_the_answer_unique(fast):
     """Two starts on the line c_s − k1 = 20 kN/m (c_s 10 and 30 kN/m) end at the same
-    (c_s, k1), with TFE equal to the tracer's tolerance; the penalty is ≤ μ."""
-    problem = load_design(ideal_design(tmp_path, 1000.0, "fast.toml")).pareto_problem("ideal")
+    (c_s, k1) and TFE to the tracer's tolerance (0.2 %); the penalty is ≤ μ. Measured on
+    the 12 s window at ε = 8 mm: both at c_s = 2000 N/m (its lower bound), k1 −3083.6 and
+    −3081.6 N/m, TFE 0.57267 and 0.57288, the same with μ = 0 (k1 −3083.7, −3081.7): the
+    sampled loop's lagged stiffness is not quite the spring's (flatness 0.024) and its
+    TFE prefers k1 along the line, so the rule's tie-break is not what decides here."""
+    problem = fast
     assert problem.flat_index == 0
     eps = 0.008
     answers = []
@@ -120,6 +131,7 @@ def test_the_rule_makes_the_answer_unique(tmp_path):
     a, b = answers
     assert a[0] == pytest.approx(b[0], rel=1e-2) and a[2] == pytest.approx(b[2], rel=1e-2)
     assert a[3] == pytest.approx(b[3], rel=2e-3)
+    assert a[2] == pytest.approx(problem.space.lower[2], rel=1e-3)  # c_s at its lower bound
 
 
 def test_a_design_bounds_name_of_neither_the_seat_nor_the_controller_exits_2(tmp_path, capsys):

@@ -37,6 +37,7 @@ from workbench.limits import (
 )
 from workbench.outputs import plain_name, safe_stem
 from workbench.pareto import ParetoSettings
+from workbench.pareto.flat import FLAT_PENALTY
 from workbench.record_input import RecordSource, record_spec
 from workbench.sensors import SensorSpec
 from workbench.studies.specs import (
@@ -288,6 +289,7 @@ def _pareto(sec: Section) -> dict[str, Any]:
         "max_iter": sec.get("max_iter", int, D.MAX_ITER),
         "spread_seeds": sec.get("spread_seeds", int, D.SPREAD_SEEDS),
         "polish": sec.get("polish", int, D.POLISH),
+        "flat_penalty": sec.number("flat_penalty", FLAT_PENALTY, "", 0.0),
     }
     try:  # the settings' own checks (points, starts, transcription, the margin rule)
         ParetoSettings(**out)

@@ -56,7 +56,7 @@ ESTIMATE_OPTIONS = {
     "ipopt.acceptable_tol": 1e-6,
     "ipopt.print_level": 0,
     "ipopt.mu_strategy": "adaptive",
-    "ipopt.max_iter": 400,
+    "ipopt.max_iter": 100,
     "print_time": False,
 }
 
@@ -96,7 +96,9 @@ class EstimateTrajectory:
 
 @dataclass(frozen=True)
 class EstimateSolution:
-    """The NLP's own values at the best optimum (for checks against a re-simulation).
+    """The NLP's own values at its last iterate of the best start (the NLP's states may
+    miss its dynamics by Ipopt's constraint violation when it stopped at its iteration
+    limit).
 
     Attributes
     ----------
@@ -106,8 +108,6 @@ class EstimateSolution:
         (n, nx + ns) the NLP's states per sample.
     force
         (n,) the NLP's element force per sample, N (tension positive).
-    tfe
-        The NLP's objective's square root (–).
     start
         Which start gave it (:data:`START_KINDS`).
     """
@@ -115,7 +115,6 @@ class EstimateSolution:
     commands: np.ndarray
     xc: np.ndarray
     force: np.ndarray
-    tfe: float
     start: str
 
 
@@ -393,8 +392,34 @@ class ElementEstimate:
             out.append(("random", rng.uniform(self.lo, self.hi, (self.n_commands, self.nu))))
         return out[: self.n_starts]
 
+    def feasible(self, traj: EstimateTrajectory, epsilon: float) -> bool:
+        """Whether a simulated window keeps |q1 − qs| ≤ ε (m) after the warm-up and within
+        the free stroke during it (to a relative 1e-9).
+
+        Parameters
+        ----------
+        traj
+            A simulated window (:meth:`simulate`).
+        epsilon
+            Travel limit, m.
+        """
+        if not np.all(np.isfinite(traj.xc)) or traj.travel > epsilon * (1 + 1e-9):
+            return False
+        i0 = self.window.first
+        if self.free_stroke is not None and i0 > 0:
+            return float(np.abs(traj.deflection[:i0]).max()) <= self.free_stroke * (1 + 1e-9)
+        return True
+
     def solve(self, epsilon: float, solver: str = "multiple_shooting") -> LimitPoint:
-        """The estimate at travel limit ε (m): the best local optimum over the starts.
+        """The estimate at travel limit ε (m): the best feasible end of the local searches.
+
+        Each start's Ipopt run ends at convergence or at ``ipopt.max_iter`` (the kinks of
+        the element's law, e.g. |ẋ − ẏ| in the Bouc–Wen rate, stall Ipopt's stationarity
+        at ~1e-3); its inputs are re-simulated through the same discretisation and kept
+        when they hold ε. The best kept one is the estimate (status ``optimal``: a
+        feasible input sequence of the element's own model, its TFE re-simulated; the
+        message gives each start's Ipopt status). None kept: ``infeasible`` when a start
+        detected infeasibility, else ``failed``.
 
         Parameters
         ----------
@@ -413,43 +438,46 @@ class ElementEstimate:
         nlp = self._solver()
         lbx, ubx = self._bounds(eps)
         ng = nlp.size1_out("g")
-        best, rets = None, []
+        best: tuple[float, str, np.ndarray, EstimateTrajectory] | None = None
+        rets, infeasible = [], False
         for kind, cmds in self.starts(eps):
             sol = nlp(x0=self._guess(cmds), lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
             ret = str(nlp.stats().get("return_status", ""))
-            rets.append(f"{kind}: {ret}")
-            if ret not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-                continue
-            f = float(sol["f"])
-            if best is None or f < best[0]:
-                best = (f, kind, np.asarray(sol["x"], float).ravel())
+            infeasible |= ret == "Infeasible_Problem_Detected"
+            x = np.asarray(sol["x"], float).ravel()
+            traj = self.simulate(
+                x[: self.n_commands * self.nu].reshape(-1, self.nu) * self.scales["u"]
+            )
+            ok = self.feasible(traj, eps)
+            tfe = f"{traj.tfe:.4f}" if ok else "-"
+            rets.append(f"{kind}: {ret}, TFE {tfe}")
+            if ok and (best is None or traj.tfe < best[0]):
+                best = (traj.tfe, kind, x, traj)
         seconds = time.perf_counter() - t0
         message = "; ".join(rets)
+        name = "ipopt-estimate"
         if best is None:
-            infeasible = all("Infeasible_Problem_Detected" in r for r in rets)
             status = "infeasible" if infeasible else "failed"
-            return LimitPoint(
-                eps, None, None, status, self.kind, "ipopt-estimate", seconds, message=message
-            )
-        self.solution = self._unpack(*best)
-        traj = self.simulate(self.solution.commands)
+            return LimitPoint(eps, None, None, status, self.kind, name, seconds, message=message)
+        self.solution = self._unpack(best[1], best[2])
+        traj = best[3]
         return LimitPoint(
             eps,
             traj.tfe,
             traj.travel,
             "optimal",
             self.kind,
-            "ipopt-estimate",
+            name,
             seconds,
             self.solution.commands,
             message,
         )
 
-    def _unpack(self, f: float, kind: str, x: np.ndarray) -> EstimateSolution:
+    def _unpack(self, kind: str, x: np.ndarray) -> EstimateSolution:
         """The NLP's inputs, states and force from its solution vector."""
         n, K, nu, nc = self.window.n, self.n_commands, self.nu, self.nx + self.ns
         cmds = x[: K * nu].reshape(K, nu) * self.scales["u"]
         xc = x[K * nu : K * nu + n * nc].reshape(n, nc) * self.scales["xc"]
         ue, _ = self.inputs(cmds)
         _, _, force = self._out.map(n)(xc.T, ue, self.window.w.T)
-        return EstimateSolution(cmds, xc, np.asarray(force, float).ravel(), math.sqrt(f), kind)
+        return EstimateSolution(cmds, xc, np.asarray(force, float).ravel(), kind)

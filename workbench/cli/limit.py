@@ -16,11 +16,16 @@ from workbench.limit.figure import limit_front_figure
 from workbench.outputs import save_figure, write_csv, write_json
 from workbench.studies import SYSTEMS, load_design
 
-__all__ = ["add_parser", "cmd_limit", "DEFAULT_WINDOW_S"]
+__all__ = ["add_parser", "cmd_limit", "DEFAULT_WINDOW_S", "ESTIMATE_EVALUATED_S", "KINDS"]
 
 #: Default window, s: the first 20 s of the record (10 s evaluated after a 10 s warm-up;
 #: on AT1x about 20 s and 0.6 GB a point, benchmarks/README.md).
 DEFAULT_WINDOW_S = 20.0
+#: With ``--kind estimate|both`` the default window is the warm-up plus this many s
+#: evaluated (the estimate's NLP is far larger than the QP; docs/science.md §12).
+ESTIMATE_EVALUATED_S = 2.0
+#: ``--kind``: the bound, the estimate (the element's own model) or both.
+KINDS = {"bound": ("bound",), "estimate": ("estimate",), "both": ("bound", "estimate")}
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -43,8 +48,18 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--window",
         type=float,
-        default=DEFAULT_WINDOW_S,
-        help=f"window: the first S seconds of the record (default {DEFAULT_WINDOW_S:g})",
+        default=None,
+        help=f"window: the first S seconds of the record (default {DEFAULT_WINDOW_S:g}; with "
+        f"--kind estimate or both the warm-up + {ESTIMATE_EVALUATED_S:g})",
+    )
+    p.add_argument(
+        "--kind",
+        default="bound",
+        choices=list(KINDS),
+        help="bound (default), estimate (the element's own model, several starts) or both",
+    )
+    p.add_argument(
+        "--starts", type=int, default=3, help="starts of each estimate point (default 3)"
     )
     p.add_argument(
         "--solver",
@@ -76,7 +91,15 @@ def cmd_limit(args: argparse.Namespace) -> int:
     if args.system == "passive":
         raise InputError("--system 'passive' has no control element: the limit needs one")
     design = load_design(args.design)
-    study = StudyLimit(design, args.system, args.window)
+    kinds = KINDS[args.kind]
+    window = args.window
+    if window is None:
+        estimating = "estimate" in kinds
+        window = design.excitation.transient + ESTIMATE_EVALUATED_S if estimating else None
+        window = DEFAULT_WINDOW_S if window is None else window
+    study = StudyLimit(design, args.system, window, starts=args.starts)
+    if "estimate" in kinds:
+        study.estimate()  # refuses an element of affine dynamics before any solve
     lock = output_lock(Path(args.out)) if args.out else contextlib.nullcontext()
     with lock:
         log.info(
@@ -86,7 +109,7 @@ def cmd_limit(args: argparse.Namespace) -> int:
             study.window.length,
             study.relaxation,
         )
-        front = trace_limit_front(study, args.points, args.solver, progress=log.info)
+        front = trace_limit_front(study, args.points, args.solver, log.info, kinds)
         doc = front.to_json()
         if args.out:
             _write(front, doc, Path(args.out))
@@ -99,7 +122,8 @@ def cmd_limit(args: argparse.Namespace) -> int:
 
 def _print(doc: dict[str, Any]) -> None:
     """The text form: one line per point."""
-    print(f"{doc['system']}: limit over a {doc['window_s']:g} s window")
+    kinds = sorted({p["kind"] for p in doc["points"]})
+    print(f"{doc['system']}: limit ({', '.join(kinds)}) over a {doc['window_s']:g} s window")
     print(f"{'No.':>4} {'epsilon, mm':>12} {'TFE':>8} {'travel, mm':>11}  status  kind")
     for p in doc["points"]:
         tfe = "-" if p["tfe"] is None else f"{p['tfe']:.4f}"

@@ -57,8 +57,13 @@ class LimitFront:
         return {
             "system": self.system,
             "window_s": float(self.window_s),
-            "points": [p.to_json(i) for i, p in enumerate(self.points, start=1)],
+            "points": [p.to_json(self._number(i)) for i, p in enumerate(self.points)],
         }
+
+    def _number(self, index: int) -> int:
+        """The number of point ``index`` on its own kind's front (1: least ε)."""
+        kind = self.points[index].kind
+        return sum(p.kind == kind for p in self.points[: index + 1])
 
 
 def epsilon_range(study: Any, points: int, solver: str = "cvxpy") -> tuple[np.ndarray, dict]:
@@ -102,8 +107,11 @@ def trace_limit_front(
     points: int = 10,
     solver: str = "cvxpy",
     progress: Progress | None = None,
+    kinds: tuple[str, ...] = ("bound",),
 ) -> LimitFront:
-    """The bound of ``study``'s system at ``points`` values of ε.
+    """The bound (and the estimate) of ``study``'s system at ``points`` values of ε.
+
+    The estimate's points are at the bound's ε (:func:`epsilon_range`), after them.
 
     Parameters
     ----------
@@ -115,12 +123,16 @@ def trace_limit_front(
         ``cvxpy``, ``collocation`` or ``multiple_shooting``.
     progress
         Called with a line per point (e.g. the CLI's log on stderr).
+    kinds
+        ``("bound",)`` (default), ``("estimate",)`` or both.
     """
     t0 = time.perf_counter()
     eps, info = epsilon_range(study, points, solver)
     loose = info.pop("loose_point")
     out = []
     for k, e in enumerate(eps, start=1):
+        if "bound" not in kinds:
+            break
         if k == len(eps) and loose.status == "optimal" and loose.travel == e:
             # the loosest optimum keeps its travel: it is the optimum at ε = that travel
             pt = LimitPoint(
@@ -143,5 +155,22 @@ def trace_limit_front(
                 f"{study.system} {k}/{len(eps)}: epsilon {e * 1e3:.3f} mm, TFE {tfe}, "
                 f"{pt.status} ({pt.seconds:.1f} s)"
             )
-    info |= {"relaxation": study.relaxation, "solver": solver}
+    if "estimate" in kinds:
+        out += _estimates(study, eps, progress)
+    info |= {"relaxation": study.relaxation, "solver": solver, "kinds": list(kinds)}
     return LimitFront(study.system, study.window.length, out, time.perf_counter() - t0, info)
+
+
+def _estimates(study: Any, eps: np.ndarray, progress: Progress | None) -> list[LimitPoint]:
+    """The estimate at each ε (m) (:meth:`workbench.limit.study.StudyLimit.estimate`)."""
+    out = []
+    for k, e in enumerate(eps, start=1):
+        pt = study.solve(float(e), kind="estimate")
+        out.append(pt)
+        if progress is not None:
+            tfe = "-" if pt.tfe is None else f"{pt.tfe:.4f}"
+            progress(
+                f"{study.system} estimate {k}/{len(eps)}: epsilon {e * 1e3:.3f} mm, TFE {tfe}, "
+                f"{pt.status} ({pt.seconds:.1f} s; {pt.message})"
+            )
+    return out

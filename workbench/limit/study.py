@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from workbench.errors import InputError
+from workbench.limit.estimate import ElementEstimate
 from workbench.limit.model import element_model, force_model, is_linear_element
 from workbench.limit.problem import LinearLimit
 from workbench.limit.window import RecordWindow
@@ -42,11 +44,22 @@ class StudyLimit:
         A controlled system of the design (one with an element).
     window
         Window length, s (``None``: the whole record).
+    starts
+        Starts of the estimate (:class:`workbench.limit.estimate.ElementEstimate`).
+    seed
+        Seed of the estimate's random starts.
     """
 
     kind = "bound"
 
-    def __init__(self, design: Any, system: str, window: float | None = None) -> None:
+    def __init__(
+        self,
+        design: Any,
+        system: str,
+        window: float | None = None,
+        starts: int = 3,
+        seed: int = 0,
+    ) -> None:
         spec = design.system(system)  # refuses ``passive`` and unknown systems by name
         self.design, self.system = design, system
         m = design.base_motion()
@@ -68,6 +81,8 @@ class StudyLimit:
         self.exact = is_linear_element(self.element, self.p)
         self.speed = RELAXED_SPEED_FACTOR * float(np.abs(self.window.qs_dot).max())
         self._exact_problem: LinearLimit | None = None
+        self.starts, self.seed = int(starts), int(seed)
+        self._estimate: ElementEstimate | None = None
 
     @property
     def relaxation(self) -> str:
@@ -102,14 +117,55 @@ class StudyLimit:
             force_model(self.plant), self.window, timing, box, self.free_stroke, self.system
         )
 
-    def solve(self, epsilon: float, solver: str = "cvxpy") -> Any:
-        """The bound at travel limit ε (m) (:meth:`LinearLimit.solve`).
+    def estimate(self) -> ElementEstimate:
+        """The element's own model with its input the decision (kind ``estimate``).
+
+        The loop's substeps and rest command (:meth:`workbench.studies.Design.closed_loop`);
+        its ``bound`` start tracks the relaxed bound's force at the same ε. Refused for an
+        element of affine dynamics, whose bound is already its own model.
+        """
+        if self.exact:
+            raise InputError(
+                f"limit {self.system}: its element's dynamics are affine, the bound is exact; "
+                "an estimate is for the damper and the muscle pair"
+            )
+        if self._estimate is None:
+            loop = self.design.closed_loop(self.system)
+            self._estimate = ElementEstimate(
+                self.plant,
+                self.element,
+                self.p,
+                self.window,
+                self.design.timing,
+                loop.substeps,
+                loop.rest_command(),
+                self.free_stroke,
+                self.system,
+                self.starts,
+                self.seed,
+                self._bound_force,
+            )
+        return self._estimate
+
+    def _bound_force(self, epsilon: float) -> np.ndarray | None:
+        """The relaxed bound's element force per plant sample at ε (N), or ``None``."""
+        pt = self.solve(epsilon)
+        return None if pt.commands is None else np.asarray(pt.commands)[: self.window.n]
+
+    def solve(self, epsilon: float, solver: str = "cvxpy", kind: str = "bound") -> Any:
+        """The bound (:meth:`LinearLimit.solve`) or the estimate at travel limit ε (m).
 
         Parameters
         ----------
         epsilon
             Travel limit, m.
         solver
-            ``cvxpy``, ``collocation`` or ``multiple_shooting``.
+            ``cvxpy``, ``collocation`` or ``multiple_shooting`` (the bound's route).
+        kind
+            ``bound`` or ``estimate`` (:meth:`estimate`).
         """
+        if kind == "estimate":
+            return self.estimate().solve(epsilon)
+        if kind != "bound":
+            raise InputError(f"limit kind {kind!r}: expected 'bound' or 'estimate'")
         return self.problem(epsilon).solve(epsilon, solver)

@@ -55,6 +55,7 @@ ESTIMATE_OPTIONS = {
     "ipopt.constr_viol_tol": 1e-11,
     "ipopt.acceptable_tol": 1e-6,
     "ipopt.print_level": 0,
+    "ipopt.sb": "yes",  # no banner: ``--json`` prints one object on stdout
     "ipopt.mu_strategy": "adaptive",
     "ipopt.max_iter": 100,
     "print_time": False,
@@ -145,9 +146,11 @@ class ElementEstimate:
         Number of starts (≥ 1): ``bound``, ``mid``, then seeded ``random`` ones.
     seed
         Seed of the random starts.
-    bound_force
-        ``bound_force(epsilon)``: the relaxed bound's element force per plant sample (N),
-        or ``None`` (no ``bound`` start).
+    bound
+        ``bound(epsilon)``: the relaxed bound's point at ε (its commands the element
+        force per plant sample, N), or ``None``. Its optimum seeds the ``bound`` start;
+        where it is ``infeasible`` the estimate is too (the relaxation holds every force
+        sequence of the element, up to the force's variation within a sample).
     """
 
     kind = "estimate"
@@ -165,7 +168,7 @@ class ElementEstimate:
         label: str = "",
         starts: int = 3,
         seed: int = 0,
-        bound_force: Callable[[float], np.ndarray | None] | None = None,
+        bound: Callable[[float], LimitPoint] | None = None,
     ) -> None:
         if int(starts) < 1:
             raise InputError(f"limit {label}: the estimate needs at least 1 start, not {starts}")
@@ -177,7 +180,7 @@ class ElementEstimate:
         self.nu = self.lo.size
         self.rest = self.lo.copy() if rest is None else np.asarray(rest, float).ravel()
         self.free_stroke = None if free_stroke is None else float(free_stroke)
-        self.n_starts, self.seed, self.bound_force = int(starts), int(seed), bound_force
+        self.n_starts, self.seed, self.bound = int(starts), int(seed), bound
         self.schedule = hold_schedule(window.n, timing)
         self.filter = discretize(window.weighting, window.fs)
         self.aw_base = window.aw_base
@@ -309,7 +312,21 @@ class ElementEstimate:
             "g": ca.vertcat(ca.vec(shoot), ca.vec(rec)),
         }
         self._nlp = ca.nlpsol("limit_estimate", "ipopt", nlp, ESTIMATE_OPTIONS)
+        self._residual = ca.Function("estimate_residual", [nlp["x"]], [nlp["g"]])
         return self._nlp
+
+    def residual(self, commands: np.ndarray) -> float:
+        """Max |g| of the NLP's dynamics constraints (scaled) at the commands and their
+        simulation (:meth:`simulate`): zero to round-off when the NLP transcribes the
+        same discretisation.
+
+        Parameters
+        ----------
+        commands
+            (K, nu) or (K,) the commands, the input's unit (within their range).
+        """
+        self._solver()
+        return float(np.abs(np.asarray(self._residual(self._guess(commands)))).max())
 
     def _bounds(self, epsilon: float) -> tuple[np.ndarray, np.ndarray]:
         """lbx, ubx: the inputs' range, the rest state, ε and the free stroke on q1."""
@@ -374,23 +391,58 @@ class ElementEstimate:
             xc = np.asarray(self._step(xc, ue, ul, W[i], W[i + 1]), float).ravel()
         return cmds
 
-    def starts(self, epsilon: float) -> list[tuple[str, np.ndarray]]:
+    def starts(
+        self, epsilon: float, bound: LimitPoint | None = None
+    ) -> list[tuple[str, np.ndarray]]:
         """The seeded starts at ε (m): (kind, (K, nu) commands), ``n_starts`` of them.
 
         Parameters
         ----------
         epsilon
             Travel limit, m.
+        bound
+            The relaxed bound's point at ε, or ``None`` (no ``bound`` start).
         """
         out: list[tuple[str, np.ndarray]] = []
-        force = self.bound_force(epsilon) if self.bound_force is not None else None
-        if force is not None:
+        if bound is not None and bound.commands is not None:
+            force = np.asarray(bound.commands, float)[: self.window.n]
             out.append(("bound", self.tracking_commands(force)))
         out.append(("mid", np.tile(0.5 * (self.lo + self.hi), (self.n_commands, 1))))
         rng = np.random.default_rng(self.seed)
         while len(out) < self.n_starts:
             out.append(("random", rng.uniform(self.lo, self.hi, (self.n_commands, self.nu))))
         return out[: self.n_starts]
+
+    def fixed_travel_excess(self, epsilon: float) -> str | None:
+        """Why ε (m) cannot be held on the samples no command reaches, or ``None``.
+
+        The states up to the first plant sample a command acts on follow from the rest
+        state and the rest input alone (the loop's delay): a deflection there beyond ε
+        (evaluated samples) or beyond the free stroke (warm-up) makes every input
+        sequence infeasible.
+
+        Parameters
+        ----------
+        epsilon
+            Travel limit, m.
+        """
+        acting = np.flatnonzero((self.schedule.early >= 1) | (self.schedule.late >= 1))
+        last = int(acting[0]) if acting.size else self.window.n - 1
+        d = self.simulate(np.tile(self.rest, (self.n_commands, 1))).deflection[: last + 1]
+        i0 = self.window.first
+        limit = np.full(d.size, epsilon)
+        if self.free_stroke is not None:
+            limit[: min(i0, d.size)] = self.free_stroke
+        else:
+            limit[: min(i0, d.size)] = np.inf
+        over = np.flatnonzero(np.abs(d) > limit)
+        if over.size == 0:
+            return None
+        k = int(over[0])
+        return (
+            f"sample {k}: |q1 - qs| = {abs(d[k]) * 1e3:.3g} mm before any command acts "
+            f"(the loop's delay) exceeds {limit[k] * 1e3:.3g} mm"
+        )
 
     def feasible(self, traj: EstimateTrajectory, epsilon: float) -> bool:
         """Whether a simulated window keeps |q1 − qs| ≤ ε (m) after the warm-up and within
@@ -435,12 +487,21 @@ class ElementEstimate:
         if solver not in ("multiple_shooting", "cvxpy"):
             raise InputError(f"limit estimate solver {solver!r}: expected 'multiple_shooting'")
         t0 = time.perf_counter()
+        msg = self.fixed_travel_excess(eps)
+        relaxed = self.bound(eps) if (self.bound is not None and msg is None) else None
+        if relaxed is not None and relaxed.status == "infeasible":
+            msg = "the relaxed bound is infeasible at this epsilon: so is the element"
+        if msg is not None:
+            seconds = time.perf_counter() - t0
+            return LimitPoint(
+                eps, None, None, "infeasible", self.kind, "ipopt-estimate", seconds, message=msg
+            )
         nlp = self._solver()
         lbx, ubx = self._bounds(eps)
         ng = nlp.size1_out("g")
         best: tuple[float, str, np.ndarray, EstimateTrajectory] | None = None
         rets, infeasible = [], False
-        for kind, cmds in self.starts(eps):
+        for kind, cmds in self.starts(eps, relaxed):
             sol = nlp(x0=self._guess(cmds), lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
             ret = str(nlp.stats().get("return_status", ""))
             infeasible |= ret == "Infeasible_Problem_Detected"

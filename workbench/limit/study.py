@@ -143,14 +143,9 @@ class StudyLimit:
                 self.system,
                 self.starts,
                 self.seed,
-                self._bound_force,
+                self.solve,
             )
         return self._estimate
-
-    def _bound_force(self, epsilon: float) -> np.ndarray | None:
-        """The relaxed bound's element force per plant sample at ε (N), or ``None``."""
-        pt = self.solve(epsilon)
-        return None if pt.commands is None else np.asarray(pt.commands)[: self.window.n]
 
     def solve(self, epsilon: float, solver: str = "cvxpy", kind: str = "bound") -> Any:
         """The bound (:meth:`LinearLimit.solve`) or the estimate at travel limit ε (m).

@@ -6,9 +6,12 @@ travel limit ε and the input's range is a convex QP for a linear element (the i
 actuator) and, for the muscle pair and the MR damper, for the convex relaxation over
 their force box; its optimum bounds every causal controller on the same window
 (docs/science.md §12). Solved by cvxpy (Clarabel) and by Ipopt through CasADi with two
-transcriptions (collocation, multiple shooting).
+transcriptions (collocation, multiple shooting). The estimate
+(:class:`~workbench.limit.estimate.ElementEstimate`, kind ``estimate``) poses the same
+problem on the element's own non-linear model, solved locally from several starts.
 """
 
+from workbench.limit.estimate import ElementEstimate
 from workbench.limit.front import LimitFront, epsilon_range, trace_limit_front
 from workbench.limit.model import LinearModel, element_model, force_model, is_linear_element
 from workbench.limit.problem import LimitProblem, LinearLimit, Trajectory
@@ -19,6 +22,7 @@ from workbench.limit.transcription import TRANSCRIPTIONS, Collocation, MultipleS
 from workbench.limit.window import RecordWindow
 
 __all__ = [
+    "ElementEstimate",
     "LimitFront",
     "epsilon_range",
     "trace_limit_front",

@@ -136,3 +136,31 @@ def test_infeasible_epsilon_is_reported(seat):
     )  # fmt: skip
     pt = tiny.solve(2.0 * d1)
     assert pt.status == "infeasible" and "relaxed bound" in pt.message
+
+
+def test_active_seat_estimate_on_its_valve_commands(seat):
+    """The muscle pair's two pressure commands (0–6 bar) drive its first-order pressure
+    dynamics: the estimate keeps them in range, holds ε and stays above the bound."""
+    _, _, _, _, _, d = seat
+    m, e = d.base_motion(), d.excitation
+    win = RecordWindow.of_record(
+        m.displacement, m.velocity, m.acceleration, e.fs, WARMUP, d.weighting, LENGTH
+    )
+    loop = d.closed_loop("active")
+    el = d.system("active").element
+    p = el.parameter_vector()
+    est = ElementEstimate(
+        loop.plant, el, p, win, d.timing, loop.substeps, loop.rest_command(), 0.025, "active",
+        starts=1,
+    )  # fmt: skip
+    pt = est.solve(EPS)
+    assert pt.status == "optimal" and pt.kind == "estimate"
+    lo, hi = el.input_bounds()
+    assert pt.commands.shape == (est.n_commands, 2)
+    assert np.all(pt.commands >= lo - 1e-6) and np.all(pt.commands <= hi + 1e-6)
+    assert pt.travel <= EPS * (1 + 1e-9)
+    box = el.force_box(EPS, 1.0, p)  # the pair's static range: the speed is unused
+    b = LinearLimit(force_model(loop.plant), win, LoopTiming(e.fs, 0.0), box, 0.025).solve(EPS)
+    assert b.status == "optimal" and pt.tfe >= b.tfe
+    rest = est.simulate(np.tile(est.rest, (est.n_commands, 1)))  # both muscles at the bias
+    assert pt.tfe < rest.tfe

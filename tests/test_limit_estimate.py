@@ -3,12 +3,15 @@ own fitted Bouc–Wen model with the coil current as the decision, on a short wi
 AT1x's semi-active seat: an independent NumPy RK4 re-simulation of its current sequence,
 the bound below it, an infeasible ε reported."""
 
+import json
+import re
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 
+from workbench.cli import main
 from workbench.limit import LinearLimit, RecordWindow, force_model
 from workbench.limit.estimate import ElementEstimate
 from workbench.limit.study import RELAXED_SPEED_FACTOR
@@ -164,3 +167,29 @@ def test_active_seat_estimate_on_its_valve_commands(seat):
     assert b.status == "optimal" and pt.tfe >= b.tfe
     rest = est.simulate(np.tile(est.rest, (est.n_commands, 1)))  # both muscles at the bias
     assert pt.tfe < rest.tfe
+
+
+def test_cli_both_kinds_json(tmp_path, capsys):
+    """``workbench limit --kind both --json``: the bound's points then the estimate's at
+    the same ε, each numbered from 1, the issue's keys only, nothing else on stdout."""
+    text = (ROOT / "designs" / "seat_x_AT1x.toml").read_text()
+    spectrum = (ROOT / "data" / "spectra" / "AT1x.csv").resolve()
+    text = text.replace('"../data/spectra/AT1x.csv"', f'"{spectrum}"')
+    text = re.sub(r"duration = 130\.0", "duration = 3.0", text)
+    text = re.sub(r"transient = 10\.0", "transient = 1.0", text)
+    text = text.replace('"../data/actuators/', f'"{(ROOT / "data" / "actuators").resolve()}/')
+    path = tmp_path / "short.toml"
+    path.write_text(text)
+    args = ["-q", "limit", str(path), "--system", "semi-active", "--kind", "both"]
+    args += ["--points", "2", "--starts", "1", "--window", "1.1", "--json"]
+    assert main(args) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc) == {"system", "window_s", "points"} and doc["window_s"] == pytest.approx(1.1)
+    kinds = [p["kind"] for p in doc["points"]]
+    assert kinds == ["bound", "bound", "estimate", "estimate"]
+    assert [p["point"] for p in doc["points"]] == [1, 2, 1, 2]
+    for b, e in zip(doc["points"][:2], doc["points"][2:], strict=True):
+        assert set(e) == {"point", "epsilon", "tfe", "travel", "status", "kind"}
+        assert e["epsilon"] == b["epsilon"] and e["status"] in ("optimal", "infeasible", "failed")
+    loose_b, loose_e = doc["points"][1], doc["points"][3]
+    assert loose_e["status"] == "optimal" and loose_e["tfe"] >= loose_b["tfe"]

@@ -181,7 +181,8 @@ def test_cli_both_kinds_json(tmp_path, capsys):
     path = tmp_path / "short.toml"
     path.write_text(text)
     args = ["-q", "limit", str(path), "--system", "semi-active", "--kind", "both"]
-    args += ["--points", "2", "--starts", "1", "--window", "1.1", "--json"]
+    args += ["--points", "2", "--starts", "1", "--iterations", "30"]
+    args += ["--window", "1.1", "--json"]
     assert main(args) == 0
     doc = json.loads(capsys.readouterr().out)
     assert set(doc) == {"system", "window_s", "points"} and doc["window_s"] == pytest.approx(1.1)

@@ -62,6 +62,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--starts", type=int, default=3, help="starts of each estimate point (default 3)"
     )
     p.add_argument(
+        "--iterations",
+        type=int,
+        default=100,
+        help="Ipopt iterations per start of the estimate (default 100)",
+    )
+    p.add_argument(
         "--solver",
         default="cvxpy",
         choices=["cvxpy", *TRANSCRIPTIONS],
@@ -97,7 +103,7 @@ def cmd_limit(args: argparse.Namespace) -> int:
         estimating = "estimate" in kinds
         window = design.excitation.transient + ESTIMATE_EVALUATED_S if estimating else None
         window = DEFAULT_WINDOW_S if window is None else window
-    study = StudyLimit(design, args.system, window, starts=args.starts)
+    study = StudyLimit(design, args.system, window, starts=args.starts, iterations=args.iterations)
     if "estimate" in kinds:
         study.estimate()  # refuses an element of affine dynamics before any solve
     lock = output_lock(Path(args.out)) if args.out else contextlib.nullcontext()

@@ -146,6 +146,8 @@ class ElementEstimate:
         Number of starts (≥ 1): ``bound``, ``mid``, then seeded ``random`` ones.
     seed
         Seed of the random starts.
+    iterations
+        Ipopt's iteration limit per start (default 100, ``ipopt.max_iter``).
     bound
         ``bound(epsilon)``: the relaxed bound's point at ε (its commands the element
         force per plant sample, N), or ``None``. Its optimum seeds the ``bound`` start;
@@ -168,6 +170,7 @@ class ElementEstimate:
         label: str = "",
         starts: int = 3,
         seed: int = 0,
+        iterations: int = 100,
         bound: Callable[[float], LimitPoint] | None = None,
     ) -> None:
         if int(starts) < 1:
@@ -181,6 +184,9 @@ class ElementEstimate:
         self.rest = self.lo.copy() if rest is None else np.asarray(rest, float).ravel()
         self.free_stroke = None if free_stroke is None else float(free_stroke)
         self.n_starts, self.seed, self.bound = int(starts), int(seed), bound
+        if int(iterations) < 1:
+            raise InputError(f"limit {label}: --iterations {iterations}: at least 1")
+        self.iterations = int(iterations)
         self.schedule = hold_schedule(window.n, timing)
         self.filter = discretize(window.weighting, window.fs)
         self.aw_base = window.aw_base
@@ -311,7 +317,8 @@ class ElementEstimate:
             "f": obj,
             "g": ca.vertcat(ca.vec(shoot), ca.vec(rec)),
         }
-        self._nlp = ca.nlpsol("limit_estimate", "ipopt", nlp, ESTIMATE_OPTIONS)
+        opts = ESTIMATE_OPTIONS | {"ipopt.max_iter": self.iterations}
+        self._nlp = ca.nlpsol("limit_estimate", "ipopt", nlp, opts)
         self._residual = ca.Function("estimate_residual", [nlp["x"]], [nlp["g"]])
         return self._nlp
 

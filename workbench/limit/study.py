@@ -48,6 +48,8 @@ class StudyLimit:
         Starts of the estimate (:class:`workbench.limit.estimate.ElementEstimate`).
     seed
         Seed of the estimate's random starts.
+    iterations
+        Ipopt's iteration limit per start of the estimate.
     """
 
     kind = "bound"
@@ -59,6 +61,7 @@ class StudyLimit:
         window: float | None = None,
         starts: int = 3,
         seed: int = 0,
+        iterations: int = 100,
     ) -> None:
         spec = design.system(system)  # refuses ``passive`` and unknown systems by name
         self.design, self.system = design, system
@@ -81,7 +84,7 @@ class StudyLimit:
         self.exact = is_linear_element(self.element, self.p)
         self.speed = RELAXED_SPEED_FACTOR * float(np.abs(self.window.qs_dot).max())
         self._exact_problem: LinearLimit | None = None
-        self.starts, self.seed = int(starts), int(seed)
+        self.starts, self.seed, self.iterations = int(starts), int(seed), int(iterations)
         self._estimate: ElementEstimate | None = None
 
     @property
@@ -143,6 +146,7 @@ class StudyLimit:
                 self.system,
                 self.starts,
                 self.seed,
+                self.iterations,
                 self.solve,
             )
         return self._estimate

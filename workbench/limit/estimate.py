@@ -475,10 +475,13 @@ class ElementEstimate:
         Each start's Ipopt run ends at convergence or at ``ipopt.max_iter`` (the kinks of
         the element's law, e.g. |ẋ − ẏ| in the Bouc–Wen rate, stall Ipopt's stationarity
         at ~1e-3); its inputs are re-simulated through the same discretisation and kept
-        when they hold ε. The best kept one is the estimate (status ``optimal``: a
+        when they hold ε (so are a start's own inputs: a search never ends worse than a
+        feasible start). The best kept one is the estimate (status ``optimal``: a
         feasible input sequence of the element's own model, its TFE re-simulated; the
-        message gives each start's Ipopt status). None kept: ``infeasible`` when a start
-        detected infeasibility, else ``failed``.
+        message gives each start's Ipopt status). ``infeasible`` before any search when
+        the samples no command reaches exceed ε (:meth:`fixed_travel_excess`) or the
+        relaxed bound is infeasible; none kept: ``infeasible`` when a start detected
+        infeasibility, else ``failed``.
 
         Parameters
         ----------
@@ -521,6 +524,9 @@ class ElementEstimate:
             rets.append(f"{kind}: {ret}, TFE {tfe}")
             if ok and (best is None or traj.tfe < best[0]):
                 best = (traj.tfe, kind, x, traj)
+            own = self.simulate(np.clip(cmds, self.lo, self.hi))
+            if self.feasible(own, eps) and (best is None or own.tfe < best[0]):
+                best = (own.tfe, f"{kind} (its start)", self._guess(cmds), own)
         seconds = time.perf_counter() - t0
         message = "; ".join(rets)
         name = "ipopt-estimate"

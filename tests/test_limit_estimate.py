@@ -45,7 +45,7 @@ def seat():
 
     est = ElementEstimate(
         plant, el, p, win, d.timing, loop.substeps, loop.rest_command(), stroke,
-        "semi-active", starts=2, seed=0, bound=bound,
+        "semi-active", starts=2, seed=0, iterations=50, bound=bound,
     )  # fmt: skip
     return est, bound, plant, el, p, d
 
@@ -154,7 +154,7 @@ def test_active_seat_estimate_on_its_valve_commands(seat):
     p = el.parameter_vector()
     est = ElementEstimate(
         loop.plant, el, p, win, d.timing, loop.substeps, loop.rest_command(), 0.025, "active",
-        starts=1,
+        starts=1, iterations=50,
     )  # fmt: skip
     pt = est.solve(EPS)
     assert pt.status == "optimal" and pt.kind == "estimate"

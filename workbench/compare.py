@@ -31,6 +31,7 @@ from workbench.constant_input import constant_input_line, constant_statistics
 from workbench.design_space import DESIGN_UNITS
 from workbench.errors import InputError, SolverError
 from workbench.evaluation import GainEvaluator, record_spread
+from workbench.limit_comparison import LimitSettings, limit_comparison, limit_markdown, write_limit
 from workbench.lq import DEFAULT_R, LqCurve, lq_curve
 from workbench.lq_sampled import LABELS, SampledLqPoint, sampled_lq_curves
 from workbench.outputs import save_figure, write_csv, write_json, write_text
@@ -685,6 +686,7 @@ def write_run_report(
     out: Path,
     point: int | None = None,
     lq: Any = None,
+    limit: LimitSettings | None = None,
 ) -> dict[str, Any]:
     """Compare the systems and write ``report.md`` beside the tables and figures.
 
@@ -702,6 +704,11 @@ def write_run_report(
         Point of every front to compare (default: No. N, the softest).
     lq : LqCurve or None
         The LQ baseline, or ``None``.
+    limit : LimitSettings or None
+        With settings: each system's limit of performance on the window beside its front
+        (:func:`workbench.limit_comparison.limit_comparison`: ``fronts_limit.png``,
+        ``limit_comparison.csv/.json``, a report section, the key ``limit``); ``None`` (the
+        default): no limit is traced.
 
     Returns
     -------
@@ -728,5 +735,13 @@ def write_run_report(
     write_comparison(design, comp, out)
     text = design.travel_warning(passive) if "travel_max" in passive else None
     warning = f"\n\n**Warning:** {text}." if text else ""
-    write_text(out / "report.md", run_report_markdown(design, comp, out, warning))
-    return comp.to_json() | {"report": str(out / "report.md")}
+    report = run_report_markdown(design, comp, out, warning)
+    extra: dict[str, Any] = {}
+    if limit is not None:
+        log.info("      the limit of performance, first %g s of the record", limit.window)
+        limits = limit_comparison(design, objs, limit, progress=lambda m: log.info("      %s", m))
+        write_limit(design.name, limits, out)
+        report += "\n" + limit_markdown(limits)
+        extra["limit"] = {s: r.to_json() for s, r in limits.items()}
+    write_text(out / "report.md", report)
+    return comp.to_json() | extra | {"report": str(out / "report.md")}

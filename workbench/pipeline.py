@@ -27,6 +27,7 @@ from typing import Any
 from workbench.compare import write_run_report
 from workbench.errors import InputError, SolverError
 from workbench.identify import identify_study, install_fit
+from workbench.limit_comparison import LimitSettings
 from workbench.outputs import versions, write_json
 from workbench.provenance import read_provenance
 from workbench.report import write_evaluation, write_front
@@ -266,6 +267,7 @@ def run_design(
     out: Path,
     refit: bool = False,
     data_root: Path | None = None,
+    limit: LimitSettings | None = None,
 ) -> dict[str, Any]:
     """The whole chain the workbench does for a design, with a report.
 
@@ -280,6 +282,9 @@ def run_design(
         (:func:`refit_elements`) and use those fits for this run only.
     data_root : Path or None
         With ``refit``: folder of the measured data, overriding the studies' own.
+    limit : LimitSettings or None
+        Also each system's limit of performance beside its front (``run --limit``);
+        ``None``: not traced.
 
     Returns
     -------
@@ -323,7 +328,7 @@ def run_design(
         )
         fronts = trace_fronts(design, controlled, out)
     log.info("[%d/%d] comparison and report", steps, steps)
-    result = write_run_report(design, passive, fronts, out)
+    result = write_run_report(design, passive, fronts, out, limit=limit)
     result["seconds"] = time.perf_counter() - t0
     if design.element_dir is not None:
         result["refit"] = str(design.element_dir)

@@ -10,10 +10,72 @@ from typing import Any
 from workbench.cli.common import log, output_lock, print_json
 from workbench.compare import write_run_report
 from workbench.errors import InputError
+from workbench.limit import TRANSCRIPTIONS
+from workbench.limit_comparison import LimitSettings
 from workbench.pipeline import stored_or_traced_fronts
 from workbench.studies import load_design
 
-__all__ = ["add_parser", "cmd_compare"]
+__all__ = ["add_parser", "cmd_compare", "add_limit_arguments", "limit_settings"]
+
+#: The limit's default window, s (as ``workbench limit``).
+LIMIT_WINDOW_S = 20.0
+
+
+def add_limit_arguments(p: argparse.ArgumentParser) -> None:
+    """``--limit`` and its settings, for ``compare`` and ``run``.
+
+    Parameters
+    ----------
+    p
+        The command's parser.
+    """
+    p.add_argument(
+        "--limit",
+        action="store_true",
+        help="also each system's limit of performance (bound) beside its front, on a window "
+        "(minutes a system)",
+    )
+    p.add_argument(
+        "--limit-window",
+        type=float,
+        default=LIMIT_WINDOW_S,
+        help=f"with --limit: the first S seconds of the record (default {LIMIT_WINDOW_S:g})",
+    )
+    p.add_argument(
+        "--limit-points", type=int, default=10, help="with --limit: points of each limit front"
+    )
+    p.add_argument(
+        "--limit-solver",
+        default="cvxpy",
+        choices=["cvxpy", *TRANSCRIPTIONS],
+        help="with --limit: cvxpy (default) or Ipopt with a transcription",
+    )
+
+
+def limit_settings(args: argparse.Namespace, design: Any) -> LimitSettings | None:
+    """The limit's settings from the arguments, checked against the record; ``None``
+    without ``--limit`` (a ``--limit-*`` option without it is refused).
+
+    Parameters
+    ----------
+    args
+        The parsed arguments.
+    design
+        The loaded study.
+    """
+    given = [
+        f"--limit-{n}"
+        for n, default in (("window", LIMIT_WINDOW_S), ("points", 10), ("solver", "cvxpy"))
+        if getattr(args, f"limit_{n}") != default
+    ]
+    if not args.limit:
+        if given:
+            raise InputError(f"{', '.join(given)} is for --limit")
+        return None
+    settings = LimitSettings(args.limit_window, args.limit_points, args.limit_solver)
+    m = design.base_motion()
+    settings.check(m.t.size / design.excitation.fs)
+    return settings
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -37,6 +99,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--refresh", action="store_true", help="trace the fronts again even where stored ones exist"
     )
+    add_limit_arguments(p)
     p.set_defaults(func=cmd_compare)
     return p
 
@@ -63,13 +126,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 f"--point {args.point}: the fronts have points 1..{min(counts.values())} "
                 f"({', '.join(f'{s} {n}' for s, n in counts.items())})"
             )
+    limit = limit_settings(args, design)  # refused before any front is traced
     with output_lock(out):
         passive = design.simulate("passive").summary(design.suspension.travel_kind)
         warning = design.travel_warning(passive)
         if warning:
             log.warning("warning: %s", warning)
         fronts = stored_or_traced_fronts(design, out, refresh=args.refresh)
-        result = write_run_report(design, passive, fronts, out, point=args.point)
+        result = write_run_report(design, passive, fronts, out, point=args.point, limit=limit)
     log.info("report: %s", result["report"])
     if args.json:
         print_json({k: v for k, v in result.items() if k != "report"})
@@ -84,5 +148,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 named = ", ".join(f"{n} {v:.4g}" for n, v in r.get("parameters", {}).items())
                 at = f"  point {r['point']}, {named}"
             print(f"  {name:<12} TFE {r['tfe']:.3f}  travel {r['travel'] * 1e3:6.2f} mm{at}")
+        for c in (c for r in result.get("limit", {}).values() for c in r["points"]):
+            lim = "-" if c["tfe_limit"] is None else f"{c['tfe_limit']:.4f}"
+            ratio = c["status"] if c["ratio"] is None else f"ratio {c['ratio']:.3f}"
+            print(
+                f"  limit {c['system']:<12} No. {c['point']:>2} on the window: travel "
+                f"{c['travel_window'] * 1e3:6.2f} mm, TFE {c['tfe_controller_window']:.4f}, "
+                f"{c['kind']} {lim}, {ratio}"
+            )
         print(f"report: {result['report']}")
     return 0

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from workbench.cli.common import REPO, output_lock, print_json
+from workbench.cli.compare import add_limit_arguments, limit_settings
 from workbench.errors import InputError
 from workbench.pipeline import run_design
 from workbench.studies import load_design
@@ -55,6 +56,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--data-root", help="with --refit: folder of the measured data (default: the studies')"
     )
+    add_limit_arguments(p)
     p.set_defaults(func=cmd_run)
     return p
 
@@ -78,8 +80,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     data_root = Path(args.data_root) if args.data_root else None
     if data_root is not None and not args.refit:
         raise InputError("--data-root is for --refit (the measured data of a fresh fit)")
+    limit = limit_settings(args, design)
     with output_lock(out):  # one lock for the run: its worker processes write under it
-        result = run_design(design, out, refit=args.refit, data_root=data_root)
+        result = run_design(design, out, refit=args.refit, data_root=data_root, limit=limit)
     if args.json:
         print_json(result)
     else:

@@ -9,6 +9,17 @@ which counts the solvers' C allocations too) is its own.
 
     python benchmarks/bench_limit.py [--lengths 20,60,130] [--ipopt-lengths 20]
         [--epsilon 0.003] [--fronts] [--points 10]
+
+Part 3 (``--check-fronts``): issue 19's check that every front point of every controller
+on the three seat_x designs has TFE, on the limit's window and initial state, at or above
+the bound at its travel: the stored fronts (``--results DIR``/<design>/pareto_<system>.json,
+as ``workbench pareto`` or ``run`` writes them), each optimal point simulated in its loop on
+the first ``--window`` s and the bound solved at exactly its window travel
+(:func:`workbench.limit_comparison.check_front`); one line per point, then per system the
+least ratio and No. 10's.
+
+    python benchmarks/bench_limit.py --lengths "" --check-fronts [--window 20]
+        [--results results] [--designs AT1x,AT2x,RV1x]
 """
 
 from __future__ import annotations
@@ -22,6 +33,8 @@ import time
 from pathlib import Path
 
 from workbench.limit import StudyLimit, trace_limit_front
+from workbench.limit_comparison import LIMIT_SYSTEMS, check_front
+from workbench.pareto import Front
 from workbench.studies import load_design
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,6 +65,50 @@ def _run(*args: str) -> dict:
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
+def check_fronts(results: Path, designs: list[str], window: float) -> None:
+    """Part 3: every stored controller front point against the bound at its window travel."""
+    print(f"controller fronts against the bound, first {window:g} s of each record")
+    print(
+        "design | system | No. | travel on window mm | controller TFE | bound TFE | ratio | status"
+    )
+    summary = []
+    for name in designs:
+        design = load_design(ROOT / "designs" / f"seat_x_{name}.toml")
+        for system in LIMIT_SYSTEMS:
+            path = results / design.name / f"pareto_{system}.json"
+            if not path.is_file():
+                print(f"{name} | {system} | no stored front {path}")
+                continue
+            data = json.loads(path.read_text())
+            if data.get("study", {}).get("digest") != design.digest():
+                print(f"{name} | {system} | note: {path} was traced from another version")
+            t0 = time.perf_counter()
+            checks, _ = check_front(
+                design, StudyLimit(design, system, window), Front.from_json(data)
+            )
+            for c in checks:
+                lim = "-" if c.tfe_limit is None else f"{c.tfe_limit:.4f}"
+                ratio = "-" if c.ratio is None else f"{c.ratio:.3f}"
+                print(
+                    f"{name} | {system} | {c.point} | {c.travel * 1e3:.2f} | "
+                    f"{c.tfe_controller:.4f} | {lim} | {ratio} | {c.status} {c.note}",
+                    flush=True,
+                )
+            ok = [c for c in checks if c.ratio is not None]
+            last = max(checks, key=lambda c: c.point) if checks else None
+            summary.append(
+                (name, system, ok, last, all(c.above for c in ok), time.perf_counter() - t0)
+            )
+    print(
+        "\ndesign | system | points compared | all at or above the bound | least ratio | "
+        "No. N ratio | time s"
+    )
+    for name, system, ok, last, above, sec in summary:
+        least = min((c.ratio for c in ok), default=float("nan"))
+        lr = "-" if last is None or last.ratio is None else f"{last.ratio:.3f} (No. {last.point})"
+        print(f"{name} | {system} | {len(ok)} | {above} | {least:.3f} | {lr} | {sec:.0f}")
+
+
 def main() -> None:
     """Parse the arguments and print the tables."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -62,6 +119,9 @@ def main() -> None:
     ap.add_argument("--fronts", action="store_true", help="also the three fronts")
     ap.add_argument("--points", type=int, default=10)
     ap.add_argument("--window", type=float, default=30.0, help="the fronts' window, s")
+    ap.add_argument("--check-fronts", action="store_true", help="part 3: fronts against the bound")
+    ap.add_argument("--results", default=str(ROOT / "results"), help="the stored fronts' folder")
+    ap.add_argument("--designs", default="AT1x,AT2x,RV1x", help="seat_x designs to check")
     ap.add_argument("--case", nargs=6, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.case:
@@ -91,6 +151,8 @@ def main() -> None:
                 f"{length:g} | {solver} | {tfe} | {tr} | {r['status']} | {r['seconds']:.1f} | "
                 f"{r['maxrss_mb']:.0f} | {ratio:.2f}"
             )
+    if args.check_fronts:
+        check_fronts(Path(args.results), [d for d in args.designs.split(",") if d], args.window)
     if not args.fronts:
         return
     print(f"\nbound fronts, {args.points} points, window {args.window:g} s, cvxpy")

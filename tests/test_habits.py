@@ -261,6 +261,7 @@ FLOORS = {
         "idealisations",
         "sweep",
         "compare",
+        "limit_comparison",
         "pipeline",
         "report",
         "plots",

@@ -196,6 +196,11 @@ class SystemLimit:
         }
 
 
+def _ratio(r: float) -> str:
+    """A ratio for the text: 3 decimals, or 3 digits when the limit is near 0."""
+    return f"{r:.3f}" if r < 1e3 else f"{r:.3g}"
+
+
 def _point_inputs(design: Any, system: str, p: Any) -> tuple[dict | None, tuple[float, ...]]:
     """The point's own seat (or ``None``) and its controller's parameters."""
     seat = {n: v for n, v in p.parameters.items() if n in DESIGN_UNITS} or None
@@ -320,7 +325,7 @@ def check_front(
             progress(
                 f"{system} No. {p.point} on the {window.length:g} s window: travel "
                 f"{c['travel'] * 1e3:.2f} mm, TFE {c['tfe']:.4f}, {kind} "
-                + ("-" if r is None else f"{checks[-1].tfe_limit:.4f}, ratio {r:.3f}")
+                + ("-" if r is None else f"{checks[-1].tfe_limit:.4g}, ratio {_ratio(r)}")
                 + f" ({checks[-1].status})"
             )
     return checks, curve
@@ -421,8 +426,8 @@ def limit_markdown(results: dict[str, SystemLimit]) -> str:
     ]
     for res in results.values():
         for c in res.checks:
-            lim = "–" if c.tfe_limit is None else f"{c.tfe_limit:.4f}"
-            ratio = c.status if c.ratio is None else f"{c.ratio:.3f}"
+            lim = "–" if c.tfe_limit is None else f"{c.tfe_limit:.4g}"
+            ratio = c.status if c.ratio is None else _ratio(c.ratio)
             lines.append(
                 f"| {c.system} | {c.point} | {c.travel * 1e3:.2f} | {c.tfe_controller:.4f} | "
                 f"{c.kind} | {lim} | {ratio} |"

@@ -172,6 +172,9 @@ def test_json_front_has_exactly_the_keys(short_design, capsys):
         (["--system", "ideal", "--window", "10"], "--window 10 s"),
         (["--system", "passive"], "passive"),
         (["--system", "hover"], "hover"),
+        (["--system", "ideal", "--points", "1"], "--points 1"),
+        (["--system", "semi-active", "--kind", "estimate", "--starts", "0"], "--starts 0"),
+        (["--system", "semi-active", "--iterations", "0"], "--iterations 0"),
     ],
 )
 def test_bad_input_exits_2_naming_it(short_design, capsys, args, named):

@@ -96,6 +96,13 @@ def cmd_limit(args: argparse.Namespace) -> int:
         raise InputError(f"--system {args.system!r} is not one of {list(SYSTEMS)}")
     if args.system == "passive":
         raise InputError("--system 'passive' has no control element: the limit needs one")
+    for name, value, least in (
+        ("--points", args.points, 2),
+        ("--starts", args.starts, 1),
+        ("--iterations", args.iterations, 1),
+    ):
+        if value < least:
+            raise InputError(f"{name} {value}: expected at least {least}")
     design = load_design(args.design)
     kinds = KINDS[args.kind]
     window = args.window

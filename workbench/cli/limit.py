@@ -13,6 +13,8 @@ from workbench.cli.common import log, output_lock, print_json
 from workbench.errors import InputError
 from workbench.limit import TRANSCRIPTIONS, StudyLimit, trace_limit_front
 from workbench.limit.figure import limit_front_figure
+from workbench.limit.parallel import default_workers
+from workbench.limit.study import DEFAULT_OVERLAP_S
 from workbench.outputs import save_figure, write_csv, write_json
 from workbench.studies import SYSTEMS, load_design
 
@@ -73,6 +75,25 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         choices=["cvxpy", *TRANSCRIPTIONS],
         help="cvxpy (Clarabel, default) or Ipopt with a transcription",
     )
+    p.add_argument(
+        "--segment",
+        type=float,
+        default=None,
+        help="solve the bound in segments of S counted seconds, each with a free start and "
+        "an overlap: a bound of the whole window in one segment's memory (default: one QP)",
+    )
+    p.add_argument(
+        "--overlap",
+        type=float,
+        default=DEFAULT_OVERLAP_S,
+        help=f"segments' overlap on either side, s (default {DEFAULT_OVERLAP_S:g})",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes for the bound's points and segments (default: the cores)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--out", help="also write limit_<system>.csv/.json and a figure here")
     p.set_defaults(func=cmd_limit)
@@ -100,6 +121,7 @@ def cmd_limit(args: argparse.Namespace) -> int:
         ("--points", args.points, 2),
         ("--starts", args.starts, 1),
         ("--iterations", args.iterations, 1),
+        ("--workers", 1 if args.workers is None else args.workers, 1),
     ):
         if value < least:
             raise InputError(f"{name} {value}: expected at least {least}")
@@ -110,17 +132,30 @@ def cmd_limit(args: argparse.Namespace) -> int:
         estimating = "estimate" in kinds
         window = design.excitation.transient + ESTIMATE_EVALUATED_S if estimating else None
         window = DEFAULT_WINDOW_S if window is None else window
-    study = StudyLimit(design, args.system, window, starts=args.starts, iterations=args.iterations)
+    if args.segment is not None and args.solver != "cvxpy":
+        raise InputError(f"--segment is solved by cvxpy only, not --solver {args.solver}")
+    study = StudyLimit(
+        design,
+        args.system,
+        window,
+        starts=args.starts,
+        iterations=args.iterations,
+        segment=args.segment,
+        overlap=args.overlap,
+        workers=default_workers() if args.workers is None else args.workers,
+    )
     if "estimate" in kinds:
         study.estimate()  # refuses an element of affine dynamics before any solve
     lock = output_lock(Path(args.out)) if args.out else contextlib.nullcontext()
     with lock:
         log.info(
-            "limit of %s, system %s, window %.1f s (%s)",
+            "limit of %s, system %s, window %.1f s (%s)%s, %d worker(s)",
             design.name,
             args.system,
             study.window.length,
             study.relaxation,
+            "" if args.segment is None else f", segments of {args.segment:g} s",
+            study.workers,
         )
         front = trace_limit_front(study, args.points, args.solver, log.info, kinds)
         doc = front.to_json()

@@ -142,8 +142,10 @@ def hold_schedule(n: int, timing: LoopTiming) -> HoldSchedule:
     return HoldSchedule(early.astype(int), late.astype(int), k)
 
 
-def filter_states(f: DiscreteWeighting, acc: np.ndarray) -> np.ndarray:
-    """(n, order) the weighting filter's states under ``acc`` (m/s²), from the zero state.
+def filter_states(
+    f: DiscreteWeighting, acc: np.ndarray, x0: np.ndarray | None = None
+) -> np.ndarray:
+    """(n, order) the weighting filter's states under ``acc`` (m/s²), from ``x0``.
 
     Parameters
     ----------
@@ -151,9 +153,11 @@ def filter_states(f: DiscreteWeighting, acc: np.ndarray) -> np.ndarray:
         The discrete weighting filter.
     acc
         (n,) the seat acceleration, m/s².
+    x0
+        (order,) the first state, or ``None``: the zero state.
     """
     xf = np.zeros((acc.size, f.order))
-    x = np.zeros(f.order)
+    x = np.zeros(f.order) if x0 is None else np.asarray(x0, float).copy()
     b = f.B[:, 0]
     for i, a in enumerate(acc):
         xf[i] = x

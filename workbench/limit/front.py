@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import InputError
-from workbench.limit.qp import least_travel
 from workbench.limit.result import LimitPoint
 
 __all__ = ["LimitFront", "trace_limit_front", "epsilon_range", "LEAST_MARGIN"]
@@ -90,7 +89,7 @@ def epsilon_range(study: Any, points: int, solver: str = "cvxpy") -> tuple[np.nd
     if top is None:  # no end stops: 1.5 max |q_s| on the window (the seat held still)
         top = float(np.abs(study.window.qs).max()) * 1.5
     widest = study.problem(top)
-    least, status = least_travel(widest)
+    least, status = widest.least_travel()
     if not np.isfinite(least):
         raise InputError(f"limit {study.system}: the least-travel LP was not solved ({status})")
     loose = study.solve(top, solver)
@@ -129,14 +128,33 @@ def trace_limit_front(
     t0 = time.perf_counter()
     eps, info = epsilon_range(study, points, solver)
     loose = info.pop("loose_point")
-    out = []
-    for k, e in enumerate(eps, start=1):
-        if "bound" not in kinds:
-            break
-        if k == len(eps) and loose.status == "optimal" and loose.travel == e:
-            # the loosest optimum keeps its travel: it is the optimum at ε = that travel
-            pt = LimitPoint(
-                float(e),
+    out = _bounds(study, eps, loose, solver, progress) if "bound" in kinds else []
+    if "estimate" in kinds:
+        out += _estimates(study, eps, progress)
+    info |= {"relaxation": study.relaxation, "solver": solver, "kinds": list(kinds)}
+    return LimitFront(study.system, study.window.length, out, time.perf_counter() - t0, info)
+
+
+def _bounds(
+    study: Any, eps: np.ndarray, loose: LimitPoint, solver: str, progress: Progress | None
+) -> list[LimitPoint]:
+    """The bound at each ε (m): every QP sent at once (:meth:`StudyLimit.solve_many`)."""
+    reuse = loose.status == "optimal" and loose.travel == eps[-1]
+    todo = [float(e) for e in (eps[:-1] if reuse else eps)]
+
+    def done(k: int, n: int, pt: LimitPoint) -> None:
+        if progress is not None:
+            tfe = "-" if pt.tfe is None else f"{pt.tfe:.4f}"
+            progress(
+                f"{study.system} QP {k}/{n}: epsilon {pt.epsilon * 1e3:.3f} mm, TFE {tfe}, "
+                f"{pt.status} ({pt.seconds:.1f} s)"
+            )
+
+    out = study.solve_many(todo, solver, done)
+    if reuse:  # the loosest optimum keeps its travel: it is the optimum at ε = that travel
+        out.append(
+            LimitPoint(
+                float(eps[-1]),
                 loose.tfe,
                 loose.travel,
                 "optimal",
@@ -146,19 +164,14 @@ def trace_limit_front(
                 loose.commands,
                 loose.message,
             )
-        else:
-            pt = study.solve(float(e), solver)
-        out.append(pt)
-        if progress is not None:
+        )
+    if progress is not None:
+        for k, (e, pt) in enumerate(zip(eps, out, strict=True), start=1):
             tfe = "-" if pt.tfe is None else f"{pt.tfe:.4f}"
             progress(
-                f"{study.system} {k}/{len(eps)}: epsilon {e * 1e3:.3f} mm, TFE {tfe}, "
-                f"{pt.status} ({pt.seconds:.1f} s)"
+                f"{study.system} {k}/{len(eps)}: epsilon {e * 1e3:.3f} mm, TFE {tfe}, {pt.status}"
             )
-    if "estimate" in kinds:
-        out += _estimates(study, eps, progress)
-    info |= {"relaxation": study.relaxation, "solver": solver, "kinds": list(kinds)}
-    return LimitFront(study.system, study.window.length, out, time.perf_counter() - t0, info)
+    return out
 
 
 def _estimates(study: Any, eps: np.ndarray, progress: Progress | None) -> list[LimitPoint]:

@@ -37,14 +37,14 @@ from workbench.limit.discrete import (
 )
 from workbench.limit.model import LinearModel
 from workbench.limit.nlp import solve_nlp
-from workbench.limit.qp import solve_qp
-from workbench.limit.result import LimitPoint
+from workbench.limit.qp import least_travel, solve_qp
+from workbench.limit.result import FreeStart, LimitPoint
 from workbench.limit.transcription import TRANSCRIPTIONS
 from workbench.limit.window import RecordWindow
 from workbench.timing import LoopTiming
 from workbench.weighting import DiscreteWeighting, discretize
 
-__all__ = ["LimitProblem", "LinearLimit", "Trajectory"]
+__all__ = ["LimitProblem", "LinearLimit", "Trajectory", "FreeStart"]
 
 
 class LimitProblem(Protocol):
@@ -112,6 +112,11 @@ class LinearLimit:
         limit), or ``None``.
     label
         What the problem is, for messages (e.g. ``ideal``).
+    free_start
+        ``False``: the window starts at rest (the record's head). ``True``: a segment of
+        the record whose initial state, filter state and the inputs held before its first
+        command are free and whose every sample holds |q1 − qs| ≤ ε, counted by the
+        window's shares (:mod:`workbench.limit.segments`).
     """
 
     kind = "bound"
@@ -124,6 +129,7 @@ class LinearLimit:
         bounds: tuple[float, float],
         free_stroke: float | None = None,
         label: str = "",
+        free_start: bool = False,
     ) -> None:
         lo, hi = (float(b) for b in bounds)
         if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
@@ -140,48 +146,76 @@ class LinearLimit:
         self.filter: DiscreteWeighting = discretize(window.weighting, window.fs)
         self.aw_base = window.aw_base
         self.rest = 0.0  # the input at rest before the first command acts
+        self.free_start = bool(free_start)
         self.scales = self._scales()
+
+    @property
+    def pre_slots(self) -> tuple[np.ndarray, np.ndarray]:
+        """Plant samples whose early and late input is held from before the first command.
+
+        Empty unless :attr:`free_start`: at rest they all take :attr:`rest`; on a free
+        start each is a free input of its own (the record's commands before a segment may
+        differ sample by sample, so one value for all would not be a relaxation).
+        """
+        if not self.free_start:
+            return np.zeros(0, int), np.zeros(0, int)
+        return np.flatnonzero(self.schedule.early == 0), np.flatnonzero(self.schedule.late == 0)
+
+    @property
+    def travel_from(self) -> int:
+        """First sample that must hold |q1 − qs| ≤ ε: the evaluated ones, or all of a segment."""
+        return 0 if self.free_start else self.window.first
 
     @property
     def n_commands(self) -> int:
         """K: the commands that act within the window."""
         return self.schedule.commands
 
-    def inputs(self, commands: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def inputs(
+        self, commands: np.ndarray, pre: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The early and late input of each plant sample for commands u_0 … u_{K−1}.
 
         Parameters
         ----------
         commands
             (K,) the commands, the input's unit.
+        pre
+            The inputs of :attr:`pre_slots` (a free start), or ``None`` (:attr:`rest`).
         """
         full = np.concatenate([[self.rest], np.asarray(commands, float).ravel()])
-        return full[self.schedule.early], full[self.schedule.late]
+        ue, ul = full[self.schedule.early], full[self.schedule.late]
+        if pre is not None:
+            se, sl = self.pre_slots
+            ue[se], ul[sl] = pre[: se.size], pre[se.size :]
+        return ue, ul
 
-    def simulate(self, commands: np.ndarray) -> Trajectory:
+    def simulate(self, commands: np.ndarray, start: FreeStart | None = None) -> Trajectory:
         """The window under commands u_0 … u_{K−1}, by the exact recursion.
 
         Parameters
         ----------
         commands
             (K,) the commands, the input's unit.
+        start
+            The free start of a segment, or ``None``: from rest.
         """
-        ue, ul = self.inputs(commands)
+        ue, ul = self.inputs(commands, None if start is None else start.pre)
         w = self.window.w
         n, sm, f = self.window.n, self.map, self.filter
         z = np.zeros((n, self.model.nz))
-        z[0] = self.model.z0
+        z[0] = self.model.z0 if start is None else start.z0
         drive = np.outer(ue[:-1], sm.Ge) + np.outer(ul[:-1], sm.Gl) + w[:-1] @ sm.G0.T
         drive += w[1:] @ sm.G1.T
         for i in range(n - 1):
             z[i + 1] = sm.Phi @ z[i] + drive[i]
         acc = z @ self.model.ca + w @ self.model.dw + ue * self.model.du[0]
-        xf = filter_states(f, acc)
+        xf = filter_states(f, acc, None if start is None else start.xf0)
         aw = xf @ f.C[0] + f.D[0, 0] * acc
         d = z[:, 0] - w[:, 0]
-        i0 = self.window.first
-        tfe = float(np.sqrt(np.mean(aw[i0:] ** 2)) / self.aw_base)
-        return Trajectory(z, acc, aw, d, tfe, float(np.abs(d[i0:]).max()))
+        share = self.window.shares
+        tfe = float(np.sqrt(np.sum(share * aw**2) / self.window.counted) / self.aw_base)
+        return Trajectory(z, acc, aw, d, tfe, float(np.abs(d[self.travel_from :]).max()))
 
     def _scales(self) -> dict[str, np.ndarray | float]:
         """Magnitudes of the states, the filter states and the input (for the scaling).
@@ -228,6 +262,34 @@ class LinearLimit:
         eps = self.check_epsilon(epsilon)
         if solver == "cvxpy":
             return solve_qp(self, eps)
+        if self.free_start:
+            raise InputError(f"limit {self.label}: a segment of the record is solved by cvxpy only")
         if solver in TRANSCRIPTIONS:
             return solve_nlp(self, eps, solver)
         raise InputError(f"limit solver {solver!r}: expected one of {['cvxpy', *TRANSCRIPTIONS]}")
+
+    def tasks(self, epsilon: float) -> list[tuple[LinearLimit, float]]:
+        """The solves the point at ``epsilon`` (m) needs: this problem alone.
+
+        Parameters
+        ----------
+        epsilon
+            Travel limit ε, m.
+        """
+        return [(self, float(epsilon))]
+
+    def combine(self, epsilon: float, points: list[LimitPoint]) -> LimitPoint:
+        """The point at ``epsilon`` (m) from the answers to :meth:`tasks`.
+
+        Parameters
+        ----------
+        epsilon
+            Travel limit ε, m.
+        points
+            The one answer.
+        """
+        return points[0]
+
+    def least_travel(self) -> tuple[float, str]:
+        """The least travel (m) the input's range holds: :func:`workbench.limit.qp.least_travel`."""
+        return least_travel(self)

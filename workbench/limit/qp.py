@@ -18,18 +18,30 @@ import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
-from workbench.limit.result import LimitPoint
+from workbench.limit.result import FreeStart, LimitPoint
 
 __all__ = ["solve_qp", "least_travel", "CLARABEL_OPTIONS"]
 
 #: Clarabel's tolerances: fine enough for 1e-6 in TFE.
-CLARABEL_OPTIONS = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9, "max_iter": 400}
+CLARABEL_OPTIONS = {"tol_gap_abs": 1e-8, "tol_gap_rel": 1e-8, "tol_feas": 1e-8, "max_iter": 400}
 
 
-def _selection(index: np.ndarray, k: int) -> sp.csr_matrix:
-    """(n, K + 1) 0/1 matrix picking ũ[index] from ũ = [u_rest, u_0, …]."""
+def _selection(index: np.ndarray, k: int, skip_rest: bool = False) -> sp.csr_matrix:
+    """(n, K + 1) 0/1 matrix picking ũ[index] from ũ = [u_rest, u_0, …].
+
+    With ``skip_rest`` the rows of samples held from before the first command are zero (a
+    free start gives those samples inputs of their own).
+    """
     n = index.size
-    return sp.csr_matrix((np.ones(n), (np.arange(n), index)), shape=(n, k + 1))
+    rows = np.arange(n)
+    keep = index > 0 if skip_rest else np.ones(n, bool)
+    return sp.csr_matrix((np.ones(int(keep.sum())), (rows[keep], index[keep])), shape=(n, k + 1))
+
+
+def _scatter(slots: np.ndarray, n: int, offset: int, size: int) -> sp.csr_matrix:
+    """(n, size) 0/1 matrix placing pre-input ``offset + j`` at sample ``slots[j]``."""
+    m = slots.size
+    return sp.csr_matrix((np.ones(m), (slots, offset + np.arange(m))), shape=(n, size))
 
 
 def _expressions(problem: Any) -> dict[str, Any]:
@@ -41,12 +53,22 @@ def _expressions(problem: Any) -> dict[str, Any]:
     zt = cp.Variable((n, mdl.nz))  # z / sz
     xt = cp.Variable((n, f.order))  # xf / sf
     full = cp.hstack([np.array([problem.rest / su]), us]) * su
-    ue = _selection(problem.schedule.early, k) @ full
-    ul = _selection(problem.schedule.late, k) @ full
+    free = problem.free_start
+    ue = _selection(problem.schedule.early, k, free) @ full
+    ul = _selection(problem.schedule.late, k, free) @ full
     w = problem.window.w
     z = zt @ np.diag(sz)
     xf = xt @ np.diag(sf)
-    cons = [zt[0] == mdl.z0 / sz, xt[0] == 0]
+    cons = [] if free else [zt[0] == mdl.z0 / sz, xt[0] == 0]
+    pre = None
+    if free:  # the state, the filter's state and the inputs held before u_0 are free
+        se, sl = problem.pre_slots
+        npre = se.size + sl.size
+        pre = cp.Variable(npre) if npre else None
+        if pre is not None:
+            ue = ue + _scatter(se, n, 0, npre) @ pre * su
+            ul = ul + _scatter(sl, n, se.size, npre) @ pre * su
+            cons += [pre >= problem.bounds[0] / su, pre <= problem.bounds[1] / su]
     nxt = (
         z[:-1] @ sm.Phi.T
         + cp.reshape(ue[:-1], (n - 1, 1), order="C") @ sm.Ge[None, :]
@@ -62,9 +84,30 @@ def _expressions(problem: Any) -> dict[str, Any]:
     cons += [us >= problem.bounds[0] / su, us <= problem.bounds[1] / su]
     d = z[:, 0] - w[:, 0]
     i0 = problem.window.first
-    if problem.free_stroke is not None and i0 > 0:
+    if problem.free_stroke is not None and i0 > 0 and not free:
         cons.append(cp.abs(d[:i0]) / problem.free_stroke <= 1)
-    return {"u": us, "scale": su, "cons": cons, "aw": aw, "d": d, "i0": i0}
+    return {
+        "u": us,
+        "scale": su,
+        "cons": cons,
+        "aw": aw,
+        "d": d,
+        "i0": i0,
+        "travel_from": problem.travel_from,
+        "start": (zt, xt, pre),
+    }
+
+
+def _answer(problem: Any, e: dict[str, Any]) -> tuple[np.ndarray, Any]:
+    """The optimal commands (the input's unit) and, on a free start, the start found."""
+    u = np.asarray(e["u"].value, float) * e["scale"]
+    if not problem.free_start:
+        return u, None
+    zt, xt, pre = e["start"]
+    pv = np.zeros(0) if pre is None else np.asarray(pre.value, float) * e["scale"]
+    z0 = np.asarray(zt.value[0], float) * problem.scales["z"]
+    xf0 = np.asarray(xt.value[0], float) * problem.scales["xf"]
+    return u, FreeStart(z0, xf0, pv)
 
 
 def _solve(prob: cp.Problem) -> None:
@@ -100,10 +143,11 @@ def solve_qp(problem: Any, epsilon: float) -> LimitPoint:
     """
     t0 = time.perf_counter()
     e = _expressions(problem)
-    i0, ne = e["i0"], problem.window.n - e["i0"]
-    cons = [*e["cons"], cp.abs(e["d"][i0:]) / epsilon <= 1]
-    scale = 1.0 / (problem.aw_base * np.sqrt(ne))
-    prob = cp.Problem(cp.Minimize(cp.sum_squares(e["aw"][i0:] * scale)), cons)
+    share = problem.window.shares
+    idx = np.flatnonzero(share > 0)
+    cons = [*e["cons"], cp.abs(e["d"][e["travel_from"] :]) / epsilon <= 1]
+    scale = np.sqrt(share[idx]) / (problem.aw_base * np.sqrt(problem.window.counted))
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(scale, e["aw"][idx]))), cons)
     try:
         _solve(prob)
     except cp.error.SolverError as err:
@@ -130,8 +174,8 @@ def solve_qp(problem: Any, epsilon: float) -> LimitPoint:
             seconds,
             message=str(prob.status),
         )
-    u = np.asarray(e["u"].value, float) * e["scale"]
-    traj = problem.simulate(u)
+    u, start = _answer(problem, e)
+    traj = problem.simulate(u, start)
     return LimitPoint(
         epsilon,
         traj.tfe,
@@ -161,7 +205,7 @@ def least_travel(problem: Any) -> tuple[float, str]:
     """
     e = _expressions(problem)
     t = cp.Variable()
-    cons = [*e["cons"], cp.abs(e["d"][e["i0"] :]) <= t]
+    cons = [*e["cons"], cp.abs(e["d"][e["travel_from"] :]) <= t]
     prob = cp.Problem(cp.Minimize(t * 1e3), cons)
     try:
         _solve(prob)
@@ -169,4 +213,4 @@ def least_travel(problem: Any) -> tuple[float, str]:
         return float("nan"), str(err)
     if _status(prob) != "optimal":
         return float("nan"), str(prob.status)
-    return problem.simulate(np.asarray(e["u"].value, float) * e["scale"]).travel, str(prob.status)
+    return problem.simulate(*_answer(problem, e)).travel, str(prob.status)

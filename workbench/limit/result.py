@@ -1,4 +1,4 @@
-"""One point of the limit of performance: ε, TFE, travel, status, kind."""
+"""One point of the limit of performance: ε, TFE, travel, status, kind; a segment's free start."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["LimitPoint", "STATUSES", "KINDS"]
+__all__ = ["LimitPoint", "FreeStart", "STATUSES", "KINDS"]
 
 #: The statuses of a point: solved, an ε the force range cannot hold, a solver failure.
 STATUSES = ("optimal", "infeasible", "failed")
@@ -70,3 +70,24 @@ class LimitPoint:
             "status": self.status,
             "kind": self.kind,
         }
+
+
+@dataclass(frozen=True)
+class FreeStart:
+    """The start of a segment whose initial state is free (:mod:`workbench.limit.segments`).
+
+    Attributes
+    ----------
+    z0
+        (nz,) the plant's (and element's) state at the segment's first sample.
+    xf0
+        (order,) the weighting filter's state there.
+    pre
+        The inputs of the plant samples that act before the segment's first command: one
+        per early slot, then one per late slot (:attr:`LinearLimit.pre_slots`), in the
+        input's unit.
+    """
+
+    z0: np.ndarray
+    xf0: np.ndarray
+    pre: np.ndarray

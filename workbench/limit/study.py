@@ -20,17 +20,23 @@ import numpy as np
 from workbench.errors import InputError
 from workbench.limit.estimate import ElementEstimate
 from workbench.limit.model import element_model, force_model, is_linear_element
+from workbench.limit.parallel import solve_tasks
 from workbench.limit.problem import LinearLimit
+from workbench.limit.segments import SegmentedLimit, check_lengths
 from workbench.limit.window import RecordWindow
 from workbench.plant import build_plant
 from workbench.timing import LoopTiming
 
-__all__ = ["StudyLimit", "RELAXED_SPEED_FACTOR"]
+__all__ = ["StudyLimit", "RELAXED_SPEED_FACTOR", "DEFAULT_OVERLAP_S"]
 
 #: The relaxation's stroke-velocity range for an element whose force needs motion: this
 #: many times the base's largest velocity on the window (a seat held still moves its
 #: damper at the base's velocity).
 RELAXED_SPEED_FACTOR = 2.0
+#: Overlap of a segment on either side, s (:mod:`workbench.limit.segments`): the free
+#: start's and the free end's effect on the counted samples decays within it
+#: (benchmarks/README.md measures it).
+DEFAULT_OVERLAP_S = 5.0
 
 
 class StudyLimit:
@@ -50,6 +56,14 @@ class StudyLimit:
         Seed of the estimate's random starts.
     iterations
         Ipopt's iteration limit per start of the estimate.
+    segment
+        Counted length of a segment, s (:class:`workbench.limit.segments.SegmentedLimit`:
+        the bound of a long window within one segment's memory), or ``None``: one QP.
+    overlap
+        Overlap of the segments on either side of their counted part, s.
+    workers
+        Worker processes for the points and segments of a front
+        (:func:`workbench.limit.parallel.solve_tasks`).
     """
 
     kind = "bound"
@@ -62,6 +76,9 @@ class StudyLimit:
         starts: int = 3,
         seed: int = 0,
         iterations: int = 100,
+        segment: float | None = None,
+        overlap: float = DEFAULT_OVERLAP_S,
+        workers: int = 1,
     ) -> None:
         spec = design.system(system)  # refuses ``passive`` and unknown systems by name
         self.design, self.system = design, system
@@ -83,7 +100,10 @@ class StudyLimit:
         self.free_stroke = design.suspension.travel_limit if design.suspension.end_stops else None
         self.exact = is_linear_element(self.element, self.p)
         self.speed = RELAXED_SPEED_FACTOR * float(np.abs(self.window.qs_dot).max())
-        self._exact_problem: LinearLimit | None = None
+        self._exact_problem: LinearLimit | SegmentedLimit | None = None
+        self.segment, self.overlap, self.workers = segment, float(overlap), int(workers)
+        if segment is not None:  # refuses a bad length before any solve
+            check_lengths(segment, overlap)
         self.starts, self.seed, self.iterations = int(starts), int(seed), int(iterations)
         self._estimate: ElementEstimate | None = None
 
@@ -92,7 +112,7 @@ class StudyLimit:
         """``commands`` (the element's own linear dynamics) or ``force`` (the relaxation)."""
         return "commands" if self.exact else "force"
 
-    def problem(self, epsilon: float) -> LinearLimit:
+    def problem(self, epsilon: float) -> LinearLimit | SegmentedLimit:
         """The QP at travel limit ε (m): its force box depends on ε for a relaxation.
 
         Parameters
@@ -104,21 +124,58 @@ class StudyLimit:
             if self._exact_problem is None:
                 lo, hi = self.element.input_bounds()
                 model = element_model(self.plant, self.element, self.p)
-                self._exact_problem = LinearLimit(
-                    model,
-                    self.window,
-                    self.design.timing,
-                    (lo[0], hi[0]),
-                    self.free_stroke,
-                    self.system,
-                )
+                timing = self.design.timing
+                self._exact_problem = self._posed(model, timing, (lo[0], hi[0]))
             return self._exact_problem
         stroke = epsilon if self.free_stroke is None else min(epsilon, self.free_stroke)
         box = self.element.force_box(stroke, self.speed, self.p)
         timing = LoopTiming(self.window.fs, 0.0)  # the force held per plant sample, no delay
-        return LinearLimit(
-            force_model(self.plant), self.window, timing, box, self.free_stroke, self.system
+        return self._posed(force_model(self.plant), timing, box)
+
+    def _posed(
+        self, model: Any, timing: LoopTiming, box: tuple[float, float]
+    ) -> LinearLimit | SegmentedLimit:
+        """The QP on the window, or its segments when :attr:`segment` is set."""
+
+        def build(window: RecordWindow, free_start: bool) -> LinearLimit:
+            return LinearLimit(
+                model, window, timing, box, self.free_stroke, self.system, free_start
+            )
+
+        if self.segment is None:
+            return build(self.window, False)
+        return SegmentedLimit(
+            self.window,
+            build,
+            self.segment,
+            self.overlap,
+            timing.divisor,
+            self.workers,
+            self.system,
         )
+
+    def solve_many(
+        self, epsilons: list[float], solver: str = "cvxpy", done: Any = None
+    ) -> list[Any]:
+        """The bound at each ε (m), every QP (point or segment) sent to :attr:`workers`.
+
+        Parameters
+        ----------
+        epsilons
+            Travel limits, m.
+        solver
+            The bound's route.
+        done
+            Called as ``done(k, n, point)`` after each QP (progress).
+        """
+        problems = [self.problem(e) for e in epsilons]
+        tasks = [p.tasks(e) for p, e in zip(problems, epsilons, strict=True)]
+        flat = [t for ts in tasks for t in ts]
+        answers = iter(solve_tasks(flat, solver, self.workers, done))
+        out = []
+        for p, e, ts in zip(problems, epsilons, tasks, strict=True):
+            out.append(p.combine(e, [next(answers) for _ in ts]))
+        return out
 
     def estimate(self) -> ElementEstimate:
         """The element's own model with its input the decision (kind ``estimate``).

@@ -33,6 +33,9 @@ class RecordWindow:
         Warm-up excluded from TFE and travel, s.
     weighting
         The ISO 2631-1 weighting of the axis (e.g. ``Wd``).
+    weights
+        (n,) each sample's share in TFE, or ``None``: 1 after the warm-up, 0 in it. A
+        segment's shares ramp across its overlaps (:mod:`workbench.limit.segments`).
     """
 
     qs: np.ndarray
@@ -41,6 +44,7 @@ class RecordWindow:
     fs: float
     transient: float
     weighting: str
+    weights: np.ndarray | None = None
 
     @classmethod
     def of_record(
@@ -96,6 +100,31 @@ class RecordWindow:
             weighting,
         )
 
+    def part(self, lo: int, hi: int, weights: np.ndarray, lead: int = 0) -> RecordWindow:
+        """Samples ``lo`` … ``hi − 1`` of this window with their shares in TFE.
+
+        Parameters
+        ----------
+        lo, hi
+            The part's first sample and one past its last (indices into this window).
+        weights
+            (hi − lo,) each sample's share in TFE, in [0, 1].
+        lead
+            The part's warm-up, samples (:attr:`first`): the head of a record.
+        """
+        if not (0 <= lo < hi <= self.n):
+            raise InputError(f"window part [{lo}, {hi}) is not inside the {self.n} samples")
+        cut = slice(int(lo), int(hi))
+        return RecordWindow(
+            self.qs[cut].copy(),
+            self.qs_dot[cut].copy(),
+            self.base_acc[cut].copy(),
+            self.fs,
+            int(lead) / self.fs,
+            self.weighting,
+            np.asarray(weights, float).copy(),
+        )
+
     @property
     def n(self) -> int:
         """Samples in the window."""
@@ -112,15 +141,24 @@ class RecordWindow:
         return int(round(self.transient * self.fs))
 
     @property
+    def shares(self) -> np.ndarray:
+        """(n,) each sample's share in TFE: :attr:`weights`, or 1 from :attr:`first` on."""
+        if self.weights is not None:
+            return self.weights
+        return (np.arange(self.n) >= self.first).astype(float)
+
+    @property
+    def counted(self) -> float:
+        """The samples counted in TFE (the sum of :attr:`shares`)."""
+        return float(self.shares.sum())
+
+    @property
     def w(self) -> np.ndarray:
         """(n, 2): [q_s, q̇_s] per sample."""
         return np.column_stack([self.qs, self.qs_dot])
 
     @property
     def aw_base(self) -> float:
-        """Weighted rms base acceleration over the evaluated part, m/s² (as the loop)."""
-        return float(
-            np.sqrt(
-                np.mean(apply_weighting(self.base_acc, self.fs, self.weighting)[self.first :] ** 2)
-            )
-        )
+        """Weighted rms base acceleration over the counted part, m/s² (as the loop)."""
+        aw = apply_weighting(self.base_acc, self.fs, self.weighting)
+        return float(np.sqrt(np.sum(self.shares * aw**2) / self.counted))

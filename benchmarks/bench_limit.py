@@ -8,7 +8,13 @@ own Python process, so that its peak resident memory (``resource.getrusage`` max
 which counts the solvers' C allocations too) is its own.
 
     python benchmarks/bench_limit.py [--lengths 20,60,130] [--ipopt-lengths 20]
-        [--epsilon 0.003] [--fronts] [--points 10]
+        [--epsilon 0.003] [--segment-lengths 130 --segment 20 --overlap 5]
+        [--fronts] [--points 10] [--workers 2]
+
+With ``--segment-lengths``, those windows are also solved as segments (``workbench limit
+--segment``, :mod:`workbench.limit.segments`), their segments in ``--workers`` processes:
+the bound of the whole window in one segment's memory, beside the single QP. Peak memory
+is the largest of the case process and its workers.
 
 Part 3 (``--check-fronts``): issue 19's check that every front point of every controller
 on the three seat_x designs has TFE, on the limit's window and initial state, at or above
@@ -41,11 +47,23 @@ ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs" / "seat_x_AT1x.toml"
 
 
-def _case(kind: str, system: str, window: float, epsilon: float, solver: str, points: int) -> dict:
+def _case(
+    kind: str,
+    system: str,
+    window: float,
+    epsilon: float,
+    solver: str,
+    points: int,
+    segment: float = 0.0,
+    overlap: float = 5.0,
+    workers: int = 1,
+) -> dict:
     """One case in this process: its result, wall time (s) and peak RSS (MB)."""
     design = load_design(DESIGN)
     t0 = time.perf_counter()
-    study = StudyLimit(design, system, window)
+    study = StudyLimit(
+        design, system, window, segment=segment or None, overlap=overlap, workers=workers
+    )
     if kind == "point":
         pt = study.solve(epsilon, solver)
         out = {"tfe": pt.tfe, "travel": pt.travel, "status": pt.status, "message": pt.message}
@@ -53,7 +71,9 @@ def _case(kind: str, system: str, window: float, epsilon: float, solver: str, po
         front = trace_limit_front(study, points, solver)
         out = front.to_json()
     out["seconds"] = time.perf_counter() - t0
-    out["maxrss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    workers_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    out["maxrss_mb"] = max(own, workers_rss) / 1024
     return out
 
 
@@ -118,16 +138,34 @@ def main() -> None:
     ap.add_argument("--epsilon", type=float, default=0.003, help="travel limit, m")
     ap.add_argument("--fronts", action="store_true", help="also the three fronts")
     ap.add_argument("--points", type=int, default=10)
-    ap.add_argument("--window", type=float, default=30.0, help="the fronts' window, s")
+    ap.add_argument("--window", type=float, default=20.0, help="the fronts' window, s")
     ap.add_argument("--check-fronts", action="store_true", help="part 3: fronts against the bound")
     ap.add_argument("--results", default=str(ROOT / "results"), help="the stored fronts' folder")
     ap.add_argument("--designs", default="AT1x,AT2x,RV1x", help="seat_x designs to check")
-    ap.add_argument("--case", nargs=6, help=argparse.SUPPRESS)
+    ap.add_argument("--segment-lengths", default="", help="windows also solved in segments, s")
+    ap.add_argument("--segment", type=float, default=20.0, help="segment length, s")
+    ap.add_argument("--overlap", type=float, default=5.0, help="segments' overlap, s")
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (segments, fronts)")
+    ap.add_argument("--case", nargs=9, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.case:
-        kind, system, window, eps, solver, points = args.case
-        print(json.dumps(_case(kind, system, float(window), float(eps), solver, int(points))))
+        kind, system, window, eps, solver, points, seg, ov, wk = args.case
+        res = _case(
+            kind,
+            system,
+            float(window),
+            float(eps),
+            solver,
+            int(points),
+            float(seg),
+            float(ov),
+            int(wk),
+        )
+        print(json.dumps(res))
         return
+    single = ("0", "5", "1")  # no segments, one process
+    segmented = {float(x) for x in args.segment_lengths.split(",") if x}
+    seg = (str(args.segment), str(args.overlap), str(args.workers))
     lengths = [float(x) for x in args.lengths.split(",") if x]
     ipopt = {float(x) for x in args.ipopt_lengths.split(",") if x}
     coll = {float(x) for x in args.collocation_lengths.split(",") if x}
@@ -135,11 +173,15 @@ def main() -> None:
     print(f"ideal bound at epsilon {eps * 1e3:g} mm, seat_x_AT1x (first S s of the record)")
     print("window s | solver | TFE | travel mm | status | time s | peak MB | time / cvxpy")
     for length in lengths:
-        base = _run("point", "ideal", str(length), str(eps), "cvxpy", "0")
+        base = _run("point", "ideal", str(length), str(eps), "cvxpy", "0", *single)
         rows = [("cvxpy", base)]
+        if length in segmented:
+            label = f"cvxpy, {args.segment:g} s segments, overlap {args.overlap:g} s"
+            rows.append((label, _run("point", "ideal", str(length), str(eps), "cvxpy", "0", *seg)))
         for solver, which in (("multiple_shooting", ipopt), ("collocation", coll)):
             if length in which:
-                rows.append((solver, _run("point", "ideal", str(length), str(eps), solver, "0")))
+                r = _run("point", "ideal", str(length), str(eps), solver, "0", *single)
+                rows.append((solver, r))
         for solver, r in rows:
             if "error" in r:
                 print(f"{length:g} | {solver} | error {r['error']}")
@@ -155,10 +197,14 @@ def main() -> None:
         check_fronts(Path(args.results), [d for d in args.designs.split(",") if d], args.window)
     if not args.fronts:
         return
-    print(f"\nbound fronts, {args.points} points, window {args.window:g} s, cvxpy")
+    print(
+        f"\nbound fronts, {args.points} points, window {args.window:g} s, cvxpy, "
+        f"{args.workers} worker(s)"
+    )
     total = 0.0
+    fronts = ("0", "5", str(args.workers))
     for system in ("ideal", "active", "semi-active"):
-        r = _run("front", system, str(args.window), "0", "cvxpy", str(args.points))
+        r = _run("front", system, str(args.window), "0", "cvxpy", str(args.points), *fronts)
         if "error" in r:
             print(f"{system}: error {r['error']}")
             continue

@@ -26,6 +26,9 @@ DEFAULT_WINDOW_S = 20.0
 #: With ``--kind estimate|both`` the default window is the warm-up plus this many s
 #: evaluated (the estimate's NLP is far larger than the QP; docs/science.md §12).
 ESTIMATE_EVALUATED_S = 2.0
+#: Windows of at least this many plant samples solve their QPs in worker processes by
+#: default (a spawned worker costs seconds of imports; a smaller QP takes less).
+PARALLEL_SAMPLES = 5000
 #: ``--kind``: the bound, the estimate (the element's own model) or both.
 KINDS = {"bound": ("bound",), "estimate": ("estimate",), "both": ("bound", "estimate")}
 
@@ -92,7 +95,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--workers",
         type=int,
         default=None,
-        help="worker processes for the bound's points and segments (default: the cores)",
+        help="worker processes for the bound's points and segments (default: the machine's "
+        f"cores for a window of {PARALLEL_SAMPLES} samples or more, else 1)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--out", help="also write limit_<system>.csv/.json and a figure here")
@@ -142,8 +146,11 @@ def cmd_limit(args: argparse.Namespace) -> int:
         iterations=args.iterations,
         segment=args.segment,
         overlap=args.overlap,
-        workers=default_workers() if args.workers is None else args.workers,
     )
+    if args.workers is not None:
+        study.workers = args.workers
+    elif study.window.n >= PARALLEL_SAMPLES:  # a spawned worker pays its imports back
+        study.workers = default_workers()
     if "estimate" in kinds:
         study.estimate()  # refuses an element of affine dynamics before any solve
     lock = output_lock(Path(args.out)) if args.out else contextlib.nullcontext()

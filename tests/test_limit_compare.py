@@ -19,7 +19,13 @@ from workbench.cli import compare as cli_compare
 from workbench.cli import main
 from workbench.compare import write_run_report
 from workbench.limit import StudyLimit
-from workbench.limit_comparison import LimitSettings, check_front, controller_on_window
+from workbench.limit_comparison import (
+    LimitSettings,
+    check_front,
+    controller_on_window,
+    limit_comparison,
+    limit_markdown,
+)
 from workbench.studies import load_design
 
 REPO = Path(__file__).resolve().parents[1]
@@ -134,6 +140,8 @@ def test_compare_limit_writes_the_figure_the_table_and_ratios_at_least_one(repor
         (["--limit", "--limit-window", "-3"], "positive length"),
         (["--limit", "--limit-points", "1"], "at least 2"),
         (["--limit-window", "10"], "is for --limit"),
+        (["--limit", "--limit-starts", "3"], "is for --limit-kind both"),
+        (["--limit", "--limit-kind", "both", "--limit-starts", "0"], "--limit-starts 0"),
     ],
 )
 @pytest.mark.parametrize("command", ["compare", "run"])
@@ -146,3 +154,24 @@ def test_bad_limit_input_is_named_before_any_front_is_traced(
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not (tmp_path / "o" / "pareto_active.json").exists()
+
+
+def test_both_kinds_put_the_estimate_beside_the_bound(traced):
+    """--limit-kind both: the estimate's front and, at every controller point's window
+    travel, the estimate beside the bound. The estimate is a trajectory of the element's
+    own model, which the relaxation contains, so it is never below the bound."""
+    design, front = traced
+    ex = replace(design.excitation, transient=0.2)
+    quick = replace(design, excitation=ex, _motion=None)  # 0.2 s warm-up: a 0.6 s window
+    settings = LimitSettings(window=0.6, points=2, kind="both", starts=1)
+    res = limit_comparison(quick, {"active": front}, settings)["active"]
+    assert set(res.fronts) == {"bound", "estimate"}
+    assert {p.kind for p in res.fronts["estimate"].points} == {"estimate"}
+    by = {(c.kind, c.point): c for c in res.checks}
+    assert set(by) == {(k, n) for k in ("bound", "estimate") for n in (1, 2)}
+    for n in (1, 2):
+        b, e = by["bound", n], by["estimate", n]
+        assert b.status == e.status == "optimal"
+        assert b.travel == e.travel  # solved at the same window travel
+        assert e.tfe_limit >= b.tfe_limit * (1 - 1e-6)
+    assert "| estimate |" in limit_markdown({"active": res})

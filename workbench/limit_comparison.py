@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -67,11 +67,18 @@ class LimitSettings:
         Points of each limit front.
     solver
         The route of the limit (``cvxpy``, ``collocation``, ``multiple_shooting``).
+    kind
+        ``bound``, or ``both``: also the estimate on the element's own model where the
+        element is not affine (:class:`workbench.limit.ElementEstimate`; minutes a point).
+    starts
+        Starts of each estimate point.
     """
 
     window: float = 20.0
     points: int = 10
     solver: str = "cvxpy"
+    kind: str = "bound"
+    starts: int = 2
 
     def check(self, record_s: float) -> None:
         """Refuse settings the record cannot carry, before anything is traced.
@@ -328,19 +335,22 @@ def limit_comparison(
     """
     out: dict[str, SystemLimit] = {}
     for system in (s for s in LIMIT_SYSTEMS if s in fronts):
-        studies = [StudyLimit(design, system, settings.window)]
-        res = SystemLimit(system, studies[0].window.length)
-        for study in studies:
-            if progress is not None:
-                progress(
-                    f"limit front ({study.kind}) of {system}, first {res.window_s:g} s, "
-                    f"{settings.points} points"
-                )
-            res.fronts[study.kind] = trace_limit_front(
-                study, settings.points, settings.solver, progress
+        study = StudyLimit(design, system, settings.window, starts=settings.starts)
+        estimating = settings.kind == "both" and not study.exact
+        kinds = ("bound", "estimate") if estimating else ("bound",)
+        res = SystemLimit(system, study.window.length)
+        if progress is not None:
+            progress(
+                f"limit front ({', '.join(kinds)}) of {system}, first {res.window_s:g} s, "
+                f"{settings.points} points"
             )
+        both = trace_limit_front(study, settings.points, settings.solver, progress, kinds)
+        for kind in kinds:
+            res.fronts[kind] = replace(both, points=[p for p in both.points if p.kind == kind])
+        problems = [study, study.estimate()] if estimating else [study]
+        for problem in problems:
             checks, res.controller = check_front(
-                design, study, fronts[system], settings.solver, progress
+                design, problem, fronts[system], settings.solver, progress
             )
             res.checks.extend(checks)
         out[system] = res

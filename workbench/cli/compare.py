@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from workbench.cli.common import log, output_lock, print_json
+from workbench.cli.limit import DEFAULT_WINDOW_S, ESTIMATE_EVALUATED_S
 from workbench.compare import write_run_report
 from workbench.errors import InputError
 from workbench.limit import TRANSCRIPTIONS
@@ -18,7 +19,7 @@ from workbench.studies import load_design
 __all__ = ["add_parser", "cmd_compare", "add_limit_arguments", "limit_settings"]
 
 #: The limit's default window, s (as ``workbench limit``).
-LIMIT_WINDOW_S = 20.0
+LIMIT_WINDOW_S = DEFAULT_WINDOW_S
 
 
 def add_limit_arguments(p: argparse.ArgumentParser) -> None:
@@ -38,8 +39,22 @@ def add_limit_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--limit-window",
         type=float,
-        default=LIMIT_WINDOW_S,
-        help=f"with --limit: the first S seconds of the record (default {LIMIT_WINDOW_S:g})",
+        default=None,
+        help=f"with --limit: the first S seconds of the record (default {LIMIT_WINDOW_S:g}; "
+        f"with --limit-kind both the warm-up + {ESTIMATE_EVALUATED_S:g})",
+    )
+    p.add_argument(
+        "--limit-kind",
+        default="bound",
+        choices=["bound", "both"],
+        help="with --limit: the bound (default), or also the estimate on the element's own "
+        "model for the semi-active and active seats (minutes a point)",
+    )
+    p.add_argument(
+        "--limit-starts",
+        type=int,
+        default=2,
+        help="with --limit-kind both: starts of each estimate point (default 2)",
     )
     p.add_argument(
         "--limit-points", type=int, default=10, help="with --limit: points of each limit front"
@@ -63,16 +78,29 @@ def limit_settings(args: argparse.Namespace, design: Any) -> LimitSettings | Non
     design
         The loaded study.
     """
-    given = [
-        f"--limit-{n}"
-        for n, default in (("window", LIMIT_WINDOW_S), ("points", 10), ("solver", "cvxpy"))
-        if getattr(args, f"limit_{n}") != default
-    ]
+    defaults = (
+        ("window", None),
+        ("points", 10),
+        ("solver", "cvxpy"),
+        ("kind", "bound"),
+        ("starts", 2),
+    )
+    given = [f"--limit-{n}" for n, d in defaults if getattr(args, f"limit_{n}") != d]
     if not args.limit:
         if given:
             raise InputError(f"{', '.join(given)} is for --limit")
         return None
-    settings = LimitSettings(args.limit_window, args.limit_points, args.limit_solver)
+    if args.limit_starts != 2 and args.limit_kind != "both":
+        raise InputError("--limit-starts is for --limit-kind both (the estimate's starts)")
+    if args.limit_starts < 1:
+        raise InputError(f"--limit-starts {args.limit_starts}: expected at least 1")
+    window = args.limit_window
+    if window is None:
+        both = args.limit_kind == "both"
+        window = design.excitation.transient + ESTIMATE_EVALUATED_S if both else LIMIT_WINDOW_S
+    settings = LimitSettings(
+        window, args.limit_points, args.limit_solver, args.limit_kind, args.limit_starts
+    )
     m = design.base_motion()
     settings.check(m.t.size / design.excitation.fs)
     return settings

@@ -58,6 +58,10 @@ def test_least_travel_makes_the_seat_follow_the_base(one_dof):
     assert pt.status == "optimal"
     # Measured 0.978: the seat's sampled motion follows the base's, so its weighted
     # acceleration nearly does too; it can differ between the samples it is pinned at.
+    # Not the issue's ≥ 0.98 for every actuator: with f_c 10 / 50 Hz and F_max 300, 1000,
+    # 3000 N the least-travel optimum is 0.978/0.984, 0.979/0.983, 0.975/0.974, even where
+    # the least travel is 1e-12 m (the deflection pinned to zero at every sample, the
+    # sampled acceleration still free by what the motion between samples allows).
     assert 0.97 <= pt.tfe <= 1.02
 
 

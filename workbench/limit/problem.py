@@ -48,7 +48,10 @@ __all__ = ["LimitProblem", "LinearLimit", "Trajectory", "FreeStart"]
 
 
 class LimitProblem(Protocol):
-    """What the limit front asks of a problem."""
+    """What the limit front asks of a problem: :meth:`solve`, and for a front of bounds
+    ``tasks(epsilon)`` (the QPs a point needs, each solvable in a worker),
+    ``combine(epsilon, answers)`` (the point from their answers) and ``least_travel()``
+    (:class:`LinearLimit`, :class:`workbench.limit.segments.SegmentedLimit`)."""
 
     kind: str
 

@@ -34,7 +34,9 @@ the imports: building the model (and CasADi's JIT compilation) and the search. P
 memory is ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of each child.
 
 Run: ``python benchmarks/bench_pareto.py [--system semi-active|active|ideal]``
-(needs ``pip install -e .[bench]``; several minutes on 2 cores).
+(needs ``pip install -e .[bench]``; several minutes on 2 cores). With ``--size N`` (or
+``--sizes``) it runs ``benchmarks/bench_pareto_size.py`` instead: the workbench against
+NSGA-II and SLSQP at N decision variables (issue 18), its options passed on.
 """
 
 from __future__ import annotations
@@ -240,6 +242,30 @@ def _best_tfe_within(points: np.ndarray, travel: float) -> float:
     return float(p[ok, 1].min()) if ok.any() else math.inf
 
 
+def margin_violation(evaluator: Any, ev: Any) -> float:
+    """The margin rule of an exact evaluation as one constraint value, ≤ 0 where kept.
+
+    The largest of ζ_min − ζ at the declared delay and with the extra delay (and
+    α + σ_min where the abscissa rule is set), less the evaluator's tolerance: ≤ 0 exactly
+    where the evaluation's status is ``"ok"`` (stable loops); non-finite rows count 1e3.
+
+    Parameters
+    ----------
+    evaluator
+        The :class:`workbench.evaluation.GainEvaluator` (its ``rule``).
+    ev
+        Its :class:`workbench.evaluation.GainEvaluation`.
+    """
+    from workbench.evaluation import MARGIN_TOL
+
+    rule = evaluator.rule  # the damping rule (and abscissa rule, where set)
+    rows = [rule.min_damping - ev.damping_min, rule.min_damping - ev.damping_min_extra]
+    if rule.margin is not None:
+        rows.append(ev.abscissa + rule.margin)
+    rows = [v if math.isfinite(v) else 1e3 for v in rows]
+    return max(rows) - MARGIN_TOL
+
+
 def _stderr(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
@@ -287,7 +313,7 @@ def _workbench_side(design_path: str, system: str, passive_tfe: float, out: Any)
     t0 = time.perf_counter()
     design = load_design(design_path)
     problem = design.pareto_problem(system, progress=_stderr)
-    shooting = getattr(problem, "_shooting", None)  # single shooting only
+    shooting = problem.shooting  # single shooting only (None for multiple shooting)
     counter = None
     if shooting is not None:
         counter = _CountingShooting(shooting.fn)
@@ -382,7 +408,6 @@ def _nsga2_side(
     from pymoo.optimize import minimize
     from pymoo.termination.max_gen import MaximumGenerationTermination
 
-    from workbench.evaluation import MARGIN_TOL
     from workbench.studies import load_design
 
     Config.warnings["not_compiled"] = False
@@ -412,12 +437,7 @@ def _nsga2_side(
                 k1, k2 = c * np.sinh(a + (b - a) * xi)
                 ev = evaluator(k1, k2)
                 self.count += 1
-                rule = evaluator.rule  # the damping rule (and abscissa rule, where set)
-                rows = [rule.min_damping - ev.damping_min, rule.min_damping - ev.damping_min_extra]
-                if rule.margin is not None:
-                    rows.append(ev.abscissa + rule.margin)
-                rows = [v if math.isfinite(v) else 1e3 for v in rows]
-                g_margin = max(rows) - MARGIN_TOL  # status "ok" <=> <= 0 (stable loops)
+                g_margin = margin_violation(evaluator, ev)
                 if ev.status == "unstable":
                     F[i] = bad
                     G[i] = [max(g_margin, 1.0), bad]
@@ -641,6 +661,11 @@ def main(argv: list[str] | None = None) -> int:
         0 when both sides ran; 1 when the workbench's front has no optimal point; 2 for
         a design without the system asked for, or without pymoo.
     """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if any(a.startswith("--size") for a in argv):  # N decision variables, three methods
+        import bench_pareto_size
+
+        return bench_pareto_size.main(argv)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--system", default="semi-active", help="semi-active (default), active, ideal")
     ap.add_argument("--design", default=str(DESIGN), help="design study (default AT1x)")

@@ -79,6 +79,10 @@ DESIGN = REPO / "designs" / "seat_x_AT1x.toml"
 SIZES = (2, 4, 6, 8)
 TOLERANCES = (0.01, 0.05)  # TFE within 1 % (the issue's criterion) and 5 %
 TRAVEL_SLACK = 1e-3  # travel within 0.1 % above τ_i counts as "no more travel"
+#: One BLAS thread per process: the workbench's trace is serial, and on a shared machine
+#: OpenBLAS's threads contend (the margin Jacobian of a co-designed seat took 0.96 s for
+#: three calls with the default threads under load, 0.10 s with one).
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 GOALS = {2: 1.0, 4: 5.0, 6: 5.0, 8: 20.0}  # NSGA-II / workbench time wanted (issue 18)
 
 
@@ -735,11 +739,14 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError:
         print("pymoo is missing: pip install -e '.[bench]'", file=sys.stderr)
         return 2
+    for var in BLAS_THREADS:  # the children: one core each (numpy reads it at import)
+        os.environ.setdefault(var, "1")
     text = Path(args.design).read_text()
     cases = []
     load = os.getloadavg()
     print(
         f"bench_pareto --size: {Path(args.design).name}, systems {systems}, sizes {sizes}; "
+        f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; "
         f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the start; "
         f"{time.strftime('%Y-%m-%d %H:%M')}"
     )

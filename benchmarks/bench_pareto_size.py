@@ -20,7 +20,8 @@ N     decision variables
 
 Three methods, each in its own spawned process, one after the other (one heavy job at a
 time), each on one core (the workbench's trace is serial, so NSGA-II evaluates its
-population serially too):
+population serially too; ``OPENBLAS_NUM_THREADS`` and its kin are set to 1 where not
+set):
 
 - **workbench**: ``design.pareto_problem(system)`` and its ε walk
   (:class:`workbench.pareto.tracer.EpsilonTracer`: anchors, ε spread, warm starts, random

@@ -6,17 +6,13 @@ variant of the design is written into a temporary directory (tracked files are n
 touched) on a short record (``--window`` s, default 12, of which ``--transient`` s, default
 2, are left out of every metric; the same for all three methods):
 
-====  ==========================================================================
-N     decision variables
-====  ==========================================================================
-2     the default gains k1, k2 (F = k1 (q1 − qs) + k2 q̇1, paper eq. 4.14)
-4     the same two signals as a ``controller`` table (gains ``k_deflection``,
-      ``k_seat_velocity``) with a 2nd-order low-pass on the seat velocity
-      (``f_seat_velocity`` Hz, ``zeta_seat_velocity``)
-6     + the seat's own c_s, d_s (``design_bounds``: cs 2–40 kN/m; ds 1 (semi-active,
-      whose damper replaces d_s) or 100 to 8000 N s/m)
-8     + a first-order compensator on the deflection (``k_c1`` N/m, ``f_c1`` Hz)
-====  ==========================================================================
+- N = 2: the default gains k1, k2 (F = k1 (q1 − qs) + k2 q̇1, paper eq. 4.14);
+- N = 4: the same signals as a ``controller`` table (``k_deflection``,
+  ``k_seat_velocity``), a 2nd-order low-pass on the seat velocity (``f_seat_velocity``
+  Hz, ``zeta_seat_velocity``);
+- N = 6: + the seat's c_s, d_s (``design_bounds``: cs 2–40 kN/m, ds 1 (semi-active, whose
+  damper replaces d_s) or 100 to 8000 N s/m);
+- N = 8: + a first-order compensator on the deflection (``k_c1`` N/m, ``f_c1`` Hz).
 
 Three methods, each in its own spawned process, one after the other (one heavy job at a
 time), each on one core (the workbench's trace is serial, so NSGA-II evaluates its
@@ -108,13 +104,9 @@ def variant_text(text: str, system: str, size: int, window: float, transient: fl
     -------
     str
         The variant: data paths absolute, the record ``window`` s long, one spread seed,
-        the system's ``design_bounds`` and ``controller`` table as the size asks.
-
-    Raises
-    ------
-    ValueError
-        A size not in :data:`SIZES`, a window not longer than the transient, or a design
-        text without the keys the variant replaces.
+        the system's ``design_bounds`` and ``controller`` table as the size asks
+        (``ValueError`` for a size not in :data:`SIZES`, a window not longer than the
+        transient, or a design without the keys replaced).
     """
     if size not in SIZES:
         raise ValueError(f"--size {size}: expected one of {list(SIZES)}")
@@ -706,6 +698,32 @@ def report(case: dict[str, Any], args: Any) -> None:
     )
 
 
+def summary(cases: list[dict[str, Any]]) -> None:
+    """Print one line per case: the times to 1 % and the ratios to the workbench's.
+
+    Parameters
+    ----------
+    cases
+        What :func:`run_case` returned, in the order run.
+    """
+    print("\nsummary, to 1 % (search seconds; ratio: the other's time / the workbench's)")
+    cols = ("workbench", "SLSQP", "ratio", "NSGA-II", "ratio")
+    print(f"  {'system':<12} {'N':>2} " + " ".join(f"{c:>9}" for c in cols))
+    for c in cases:
+        s = c["sides"]
+        wb = s["workbench"]
+
+        def sec(side: dict[str, Any]) -> str:
+            v = side["criteria"]["0.01"]["seconds"]
+            return "not met" if v is None else f"{v:.1f}"
+
+        print(
+            f"  {c['system']:<12} {c['size']:>2} {sec(wb):>9} {sec(s['slsqp']):>9} "
+            f"{_ratio(s['slsqp'], wb, '0.01'):>9} {sec(s['nsga2']):>9} "
+            f"{_ratio(s['nsga2'], wb, '0.01'):>9}"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the cases and print the report (``--json FILE`` also writes it).
 
@@ -763,6 +781,7 @@ def main(argv: list[str] | None = None) -> int:
                 path.write_text(variant)
                 cases.append(run_case(path, system, size, args))
                 report(cases[-1], args)
+    summary(cases)
     load = os.getloadavg()
     print(
         f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the end; Python "

@@ -15,10 +15,25 @@ import time
 from dataclasses import replace
 from typing import Any
 
-from workbench.evaluation import ISO_KEYS, GainEvaluation, confirm_delay_margin, record_spread
+import numpy as np
+
+from workbench.evaluation import (
+    ISO_KEYS,
+    GainEvaluation,
+    GainEvaluator,
+    confirm_delay_margin,
+    record_spread,
+)
 from workbench.pareto.results import Front, FrontPoint, flag_dominated
 
-__all__ = ["front_point", "report_point", "spread_points", "check_delay", "finish_front"]
+__all__ = [
+    "delayed_evaluator",
+    "front_point",
+    "report_point",
+    "spread_points",
+    "check_delay",
+    "finish_front",
+]
 
 
 def front_point(
@@ -245,3 +260,56 @@ def finish_front(
             else "absent: the input is one measured record (no fresh realisations of it)"
         ),
     )
+
+
+def delayed_evaluator(problem: Any, theta: np.ndarray | None = None) -> GainEvaluator:
+    """The exact model with the rule's extra delay added to the declared one (cached on
+    the problem; at the seat's parameters of θ where the front varies them).
+
+    Parameters
+    ----------
+    problem : ParetoProblem
+        The problem (its exact and margin loops, record, rule, ``extra_delay``).
+    theta : numpy.ndarray, optional
+        Decision vector (the problem's ``space`` order); ``None``: the design's own seat.
+
+    Returns
+    -------
+    GainEvaluator
+        The delayed exact model.
+    """
+    if problem.p0 is not None and theta is not None:
+        key = tuple(problem.space.design(theta).values())
+        if key not in problem._delayed_at:
+            base = delayed_evaluator(problem)
+            p = problem.plant_vector(theta)
+            ml = base.margin_loop
+            problem._delayed_at[key] = GainEvaluator(
+                base.loop._bound[0].at_parameters(p),
+                base.motion,
+                problem.transient,
+                problem.settings.rule,
+                problem.travel_kind,
+                margin_loop=None if ml is None else ml._bound[0].at_parameters(p),
+            )
+        return problem._delayed_at[key]
+    if problem._delayed is None:
+        extra = problem.settings.extra_delay
+        ex = problem.exact_loop
+        loop = ex.with_timing(ex.timing.with_delay(ex.timing.delay + extra))
+        ml = problem.margin_loop
+        margin = (
+            None if ml is None else ml.with_timing(ml.timing.with_delay(ml.timing.delay + extra))
+        )
+        if problem.p0 is not None:
+            loop = loop.at_parameters(problem.p0)
+            margin = None if margin is None else margin.at_parameters(problem.p0)
+        problem._delayed = GainEvaluator(
+            loop,
+            (problem.qs, problem.qs_dot, problem.base_acc),
+            problem.transient,
+            problem.settings.rule,
+            problem.travel_kind,
+            margin_loop=margin,
+        )
+    return problem._delayed

@@ -21,10 +21,12 @@ from workbench.design_space import DesignSpace
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation, GainEvaluator
 from workbench.pareto.corrections import corrected_point
+from workbench.pareto.finish import delayed_evaluator
 from workbench.pareto.flat import detect, penalty_expr
 from workbench.pareto.points_log import PointsLog, trace_front
 from workbench.pareto.polish import compass_search
 from workbench.pareto.progress import IpoptIterations, PointProgress
+from workbench.pareto.repeat import resolve_repeat
 from workbench.pareto.results import Front
 from workbench.pareto.settings import TRAVEL_TOL, ParetoSettings, is_budget
 from workbench.pareto.tracer import TracerDefaults
@@ -592,43 +594,7 @@ class ParetoProblem(TracerDefaults):
         theta : numpy.ndarray, optional
             Decision vector (:attr:`space` order); ``None``: the design's own seat.
         """
-        if self.p0 is not None and theta is not None:
-            key = tuple(self.space.design(theta).values())
-            if key not in self._delayed_at:
-                base = self.delayed_evaluator()
-                p = self.plant_vector(theta)
-                ml = base.margin_loop
-                self._delayed_at[key] = GainEvaluator(
-                    base.loop._bound[0].at_parameters(p),
-                    base.motion,
-                    self.transient,
-                    self.settings.rule,
-                    self.travel_kind,
-                    margin_loop=None if ml is None else ml._bound[0].at_parameters(p),
-                )
-            return self._delayed_at[key]
-        if self._delayed is None:
-            extra = self.settings.extra_delay
-            ex = self.exact_loop
-            loop = ex.with_timing(ex.timing.with_delay(ex.timing.delay + extra))
-            ml = self.margin_loop
-            margin = (
-                None
-                if ml is None
-                else ml.with_timing(ml.timing.with_delay(ml.timing.delay + extra))
-            )
-            if self.p0 is not None:
-                loop = loop.at_parameters(self.p0)
-                margin = None if margin is None else margin.at_parameters(self.p0)
-            self._delayed = GainEvaluator(
-                loop,
-                (self.qs, self.qs_dot, self.base_acc),
-                self.transient,
-                self.settings.rule,
-                self.travel_kind,
-                margin_loop=margin,
-            )
-        return self._delayed
+        return delayed_evaluator(self, theta)
 
     def _keeps_margin(self, xi: np.ndarray) -> bool:
         theta = self.gains(xi)
@@ -731,6 +697,31 @@ class ParetoProblem(TracerDefaults):
         """
         polished = self.polish(first, first.travel * (1 + TRAVEL_TOL / 2))
         return polished if polished.tfe < first.tfe else first
+
+    def check_repeat(
+        self, no: int, eps: float, answer: GainEvaluation, neighbours: dict[int, GainEvaluation]
+    ) -> tuple[GainEvaluation, dict[str, float] | None, int]:
+        """A point on a neighbour's parameters, checked by seeded exact samples near it and
+        solved again where one is better by more than 0.2 %
+        (:func:`workbench.pareto.repeat.resolve_repeat`, docs/science.md §6).
+
+        Parameters
+        ----------
+        no : int
+            Point number.
+        eps : float
+            Its travel bound ε, m.
+        answer : GainEvaluation
+            Its exact answer.
+        neighbours : dict
+            ``{point number: exact answer}`` of the neighbours it was warm-started from.
+
+        Returns
+        -------
+        answer, info, iterations
+            The answer kept, what was done (``None``: no new solve), Ipopt iterations.
+        """
+        return resolve_repeat(self, no, eps, answer, neighbours, self.settings.starts)
 
     def after_limit(self, last: GainEvaluation | None, n: int) -> None:
         """Warn where the KS soft maximum's over-estimate swamps No. N's travel.

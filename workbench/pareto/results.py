@@ -73,6 +73,12 @@ class FrontPoint:
     parameters
         Every decision variable at the point, ``{name: value}``: the gains as ``k1``,
         ``k2`` (N/m, N s/m) and the seat's varied parameters (``cs`` N/m, ``ds`` N s/m).
+    resolved_repeat
+        ``None``, or where the point repeated a neighbour's parameters while an exact
+        sample within its ε was better, and it was solved again
+        (:func:`workbench.pareto.repeat.resolve_repeat`): ``neighbour`` (its number),
+        ``distance`` (scaled ξ), ``tfe_before``, ``sample_tfe``, ``tfe_after``,
+        ``samples``, ``feasible``.
     """
 
     point: int
@@ -115,6 +121,7 @@ class FrontPoint:
     travel_p95_over_limit: bool | None = None
     parameters: dict[str, float] = field(default_factory=dict)
     demand_within_range: float = math.nan
+    resolved_repeat: dict[str, float] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """Plain dict with NaN as ``None`` (:func:`workbench.jsonsafe.json_safe`)."""
@@ -167,6 +174,7 @@ class Front:
         for p in self.points:
             row = p.to_json()
             params = row.pop("parameters") or {}
+            row["resolved_repeat"] = row["resolved_repeat"] is not None
             rows.append(row | {n: v for n, v in params.items() if n not in row})
         return pd.DataFrame(rows)
 
@@ -212,7 +220,7 @@ class Front:
             for row in data["points"]:
                 kw = {k: v for k, v in row.items() if k in names}
                 for k, v in kw.items():
-                    if v is None and k != "parameters":
+                    if v is None and k not in ("parameters", "resolved_repeat"):
                         kw[k] = math.nan
                     elif isinstance(v, list):
                         kw[k] = tuple(v)

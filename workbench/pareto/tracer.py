@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -144,6 +144,29 @@ class TracedProblem(Protocol):
         """What the problem carries from one point to the next (JSON), to resume."""
         ...
 
+    def check_repeat(
+        self, no: int, eps: float, answer: Any, neighbours: dict[int, Any]
+    ) -> tuple[Any, dict[str, Any] | None, int]:
+        """A point that repeats a neighbour's parameters, checked (and maybe solved again).
+
+        Parameters
+        ----------
+        no : int
+            Point number.
+        eps : float
+            Its travel bound ε, m.
+        answer : object
+            Its answer.
+        neighbours : dict
+            ``{point number: answer}`` of the neighbours it was warm-started from.
+
+        Returns
+        -------
+        answer, info, iterations
+            The answer kept, what the check did (``None``: nothing) and its iterations.
+        """
+        ...
+
     def restore_state(self, state: dict[str, Any]) -> None:
         """Take back what :meth:`trace_state` gave (a resumed trace).
 
@@ -259,6 +282,29 @@ class TracerDefaults:
         """
         if self.inside is not None:
             self.inside.begin(no, eps)
+
+    def check_repeat(
+        self, no: int, eps: float, answer: Any, neighbours: dict[int, Any]
+    ) -> tuple[Any, dict[str, Any] | None, int]:
+        """No check of a point that repeats its neighbour: the answer as it is.
+
+        Parameters
+        ----------
+        no : int
+            Point number.
+        eps : float
+            Its travel bound ε, m.
+        answer : object
+            Its answer.
+        neighbours : dict
+            ``{point number: answer}`` of its neighbours.
+
+        Returns
+        -------
+        answer, info, iterations
+            ``answer``, ``None`` and 0.
+        """
+        return answer, None, 0
 
     def trace_state(self) -> dict[str, Any]:
         """The attributes :attr:`carried` names, as they are.
@@ -413,7 +459,7 @@ class EpsilonTracer:
         done: list[Finished] | None = None,
     ) -> list[Any]:
         """Points No. 2 … N − 1: ε spread between the anchors' travels (after ``done``)."""
-        pb, obj = self.problem, self.problem.objective_of
+        pb, obj, n = self.problem, self.problem.objective_of, self.points
         points = []
         prev, gap_prev = first, gap_first
         done = done or []
@@ -444,7 +490,15 @@ class EpsilonTracer:
                     res, gap = again, pb.last_gap
                 if res is None or obj(res) > obj(prev):
                     res, gap = prev, gap_prev
-            points.append(self._done(self.record(j, float(eps), res, it, t0), res, gap, rng))
+            # A point on its neighbour's parameters is checked on the exact model near it
+            # (workbench.pareto.repeat): solved again where a sample within ε beats it.
+            res, repeat, it3 = pb.check_repeat(j, float(eps), res, {j - 1: prev, n: last})
+            if repeat is not None:
+                it, gap = it + it3, pb.last_gap
+            point = self.record(j, float(eps), res, it, t0)
+            if repeat is not None:
+                point = replace(point, resolved_repeat=repeat)
+            points.append(self._done(point, res, gap, rng))
             prev, gap_prev = res, gap
         return points
 

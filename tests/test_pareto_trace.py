@@ -92,3 +92,28 @@ def test_the_front_records_no_resolved_repeat_where_none_repeats(ideal_front):
     assert [p.resolved_repeat for p in front.points] == [None] * 4
     assert "resolved_repeat" in front.to_json()["points"][1]
     assert not front.to_frame()["resolved_repeat"].any()
+
+
+def test_ipopt_warm_started_from_its_own_answer_stops_at_once(ideal_front):
+    problem, front = ideal_front
+    eps, xi0 = front.points[2].epsilon, problem.start_of(_exact(problem, front.points[1]))
+    xi, cold, status, ks = problem.solve(eps, xi0)
+    assert status == "Solve_Succeeded" and cold > 5
+    dual = problem.last_dual_solve
+    xi_w, warm, status_w, ks_w = problem.solve(eps, xi, dual=dual)
+    assert status_w == "Solve_Succeeded" and warm <= 3  # the primal–dual answer is the answer
+    assert np.max(np.abs(xi_w - xi)) < 1e-4 and ks_w == pytest.approx(ks, rel=1e-5)
+
+
+def test_corrections_continued_from_the_one_before_give_the_same_front(ideal_front):
+    problem, front = ideal_front
+    assert problem.continuation == "corrections"  # the default
+    problem.continuation = "off"
+    try:
+        cold = problem.trace("ideal")
+    finally:
+        problem.continuation = "corrections"
+    for a, b in zip(front.points, cold.points, strict=True):
+        assert a.tfe == pytest.approx(b.tfe, rel=2e-3) and a.travel <= a.epsilon
+    warm_it = sum(p.nlp_iterations for p in front.points)
+    assert warm_it <= sum(p.nlp_iterations for p in cold.points)

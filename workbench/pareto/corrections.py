@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from workbench.evaluation import GainEvaluation
+from workbench.pareto.continuation import dual_for, remember
 from workbench.pareto.flat import penalty
 from workbench.pareto.settings import TRAVEL_TOL
 
@@ -67,13 +68,15 @@ def corrected_point(
 
     best: GainEvaluation | None = None
     best_gap: float | None = None
+    best_dual = None
     iters = 0
     target = eps * (1 - TRAVEL_TOL / 2)  # aim inside the accepted band below ε
     for j, xi0 in enumerate(starts):
         problem.inside.at_start(j + 1, len(starts))
         own = None if gaps is None or j >= len(gaps) else gaps[j]
         eps_nlp = target + (problem.ks_gap if own is None else own)
-        ev, gap, it = _corrected(problem, eps, xi0, eps_nlp, least_travel)
+        dual = None if least_travel else dual_for(problem, xi0)
+        ev, gap, it, dual = _corrected(problem, eps, xi0, eps_nlp, least_travel, dual)
         iters += it
         if ev is None or ev.status != "ok":
             continue
@@ -87,24 +90,35 @@ def corrected_point(
             key = ev.tfe + penalty(problem, problem.theta_of(ev))  # the flat direction's rule
             best_key = best.tfe + penalty(problem, problem.theta_of(best)) if best else math.inf
         if key < best_key:
-            best, best_gap = ev, gap
+            best, best_gap, best_dual = ev, gap, dual
     if best is not None:
         best = problem.polish(best, eps, least_travel)
+        if problem.continuation == "points" and not least_travel:  # for the next point
+            remember(problem, problem.start_of(best), best_dual)
     problem.last_gap = best_gap
     return (None if best is None else (best, iters)), iters
 
 
 def _corrected(
-    problem: Any, eps: float, xi0: np.ndarray, eps_nlp: float, least_travel: bool
-) -> tuple[GainEvaluation | None, float | None, int]:
-    """One start's NLP and its ε corrections: the exact answer, its KS gap (m), iterations."""
+    problem: Any,
+    eps: float,
+    xi0: np.ndarray,
+    eps_nlp: float,
+    least_travel: bool,
+    dual: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[GainEvaluation | None, float | None, int, Any]:
+    """One start's NLP and its ε corrections: the exact answer, its KS gap (m), iterations
+    and the last NLP's multipliers (each correction warm-started from the one before,
+    with ``problem.continuation``)."""
     ev, gap, iters = None, None, 0
     L = problem.travel_limit
     target = eps * (1 - TRAVEL_TOL / 2)
     for c in range(problem.settings.corrections + 1):
         problem.inside.at_correction(c, eps_nlp, least_travel)
-        xi, it, status, ks = problem.solve(eps_nlp, xi0, least_travel)
+        xi, it, status, ks = problem.solve(eps_nlp, xi0, least_travel, dual)
         iters += it
+        warm = problem.continuation != "off" and not least_travel
+        dual = problem.last_dual_solve if warm else None
         ev = problem.evaluate_theta(problem.gains(xi))
         if ev.status == "unstable" or least_travel:
             break
@@ -123,4 +137,4 @@ def _corrected(
         # surrogate's error against the exact model: it may be negative.
         eps_nlp = target + gap
         xi0 = xi
-    return ev, gap, iters
+    return ev, gap, iters, dual

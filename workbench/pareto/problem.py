@@ -20,6 +20,7 @@ from workbench.closed_loop import ClosedLoop, Simulation
 from workbench.design_space import DesignSpace
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation, GainEvaluator
+from workbench.pareto.continuation import warm_solver
 from workbench.pareto.corrections import corrected_point
 from workbench.pareto.finish import delayed_evaluator
 from workbench.pareto.flat import detect, penalty_expr
@@ -119,7 +120,14 @@ class ParetoProblem(TracerDefaults):
         self.progress = progress or log.info
         #: Where the point being solved is (:class:`workbench.pareto.progress.PointProgress`).
         self.inside = PointProgress(lambda line: self.progress(line))
-        self.carried = ("ks_gap",)  # from point to point of a trace (a resume restores it)
+        # From point to point of a trace (a resume restores them): the KS gap and the
+        # multipliers of the answers (workbench.pareto.continuation).
+        self.carried = ("ks_gap", "duals")
+        self.duals: dict[str, list[list[float]]] = {}
+        #: Ipopt warm-started with multipliers (:mod:`workbench.pareto.continuation`):
+        #: ``"corrections"`` (each ε correction from the one before), ``"points"`` (also
+        #: each point from its neighbours'), ``"off"``.
+        self.continuation = "corrections"
         self.design = design
         self.travel_kind = travel_kind
         self.spread_motions = list(spread_motions or [])
@@ -365,8 +373,8 @@ class ParetoProblem(TracerDefaults):
         # Objective: TFE, or the travel (relative) for anchor No. 1.
         f = (1 - mode) * (tfe + penalty_expr(self, xi)) + mode * ks / self.travel_limit
         g = ca.vertcat(*tr.dynamics, (ks - eps) / self.travel_limit * (1 - mode), *g_margin)
-        nlp = {"x": tr.w, "f": f, "g": g, "p": ca.vertcat(eps, mode)}
-        opts = {
+        self.nlp = nlp = {"x": tr.w, "f": f, "g": g, "p": ca.vertcat(eps, mode)}
+        self.nlp_options = opts = {
             "ipopt.hessian_approximation": "limited-memory",
             "ipopt.max_iter": s.max_iter,
             "ipopt.tol": 1e-6,
@@ -412,9 +420,13 @@ class ParetoProblem(TracerDefaults):
         return shooting_function(self, loop)
 
     def solve(
-        self, eps: float, xi0: np.ndarray, least_travel: bool = False
+        self,
+        eps: float,
+        xi0: np.ndarray,
+        least_travel: bool = False,
+        dual: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, int, str, float]:
-        """One NLP from ``xi0``.
+        """One NLP from ``xi0`` (its multipliers are left in ``last_dual_solve``).
 
         Parameters
         ----------
@@ -424,6 +436,8 @@ class ParetoProblem(TracerDefaults):
             Scaled starting variables ξ0.
         least_travel : bool
             Minimise the travel (anchor No. 1) instead of TFE.
+        dual : tuple, optional
+            ``(lam_x, lam_g)`` to warm-start Ipopt with (:mod:`workbench.pareto.continuation`).
 
         Returns
         -------
@@ -432,15 +446,13 @@ class ParetoProblem(TracerDefaults):
             NLP's KS travel at the solution (m).
         """
         w0 = self.transcribed.initial(xi0)
-        res = self.solver(
-            x0=w0,
-            lbx=self.lbw,
-            ubx=self.ubw,
-            lbg=self.lbg,
-            ubg=self.ubg,
-            p=[eps, 1.0 if least_travel else 0.0],
-        )
-        st = self.solver.stats()
+        args = {"lbx": self.lbw, "ubx": self.ubw, "lbg": self.lbg, "ubg": self.ubg}
+        solver = self.solver if dual is None else warm_solver(self)
+        if dual is not None:
+            args |= {"lam_x0": dual[0], "lam_g0": dual[1]}
+        res = solver(x0=w0, p=[eps, 1.0 if least_travel else 0.0], **args)
+        st = solver.stats()
+        self.last_dual_solve = (np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel())
         self.evaluations += int(st.get("iter_count", 0)) + 1
         xi = np.clip(np.asarray(res["x"]).ravel()[: self.space.size], 0.0, 1.0)
         g = np.asarray(res["g"]).ravel()
@@ -544,8 +556,8 @@ class ParetoProblem(TracerDefaults):
         return corrected_point(self, eps, starts, least_travel, gaps)
 
     def reset(self) -> None:
-        """Forget the KS gap of earlier solves (a trace starts from here)."""
-        self.ks_gap, self.last_gap = 0.0, None
+        """Forget the KS gap and multipliers of earlier solves (a trace starts from here)."""
+        self.ks_gap, self.last_gap, self.duals = 0.0, None, {}
 
     def polish(self, start: GainEvaluation, eps: float, least_travel: bool = False):
         """Polish an answer on the exact model by a compass search in the scaled gains.

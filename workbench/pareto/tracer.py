@@ -325,7 +325,8 @@ class TracerDefaults:
             What :meth:`trace_state` returned.
         """
         for name in self.carried:
-            setattr(self, name, state[name])
+            if name in state:  # a points file written before the name was carried
+                setattr(self, name, state[name])
 
 
 @dataclass

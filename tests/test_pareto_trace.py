@@ -117,3 +117,16 @@ def test_corrections_continued_from_the_one_before_give_the_same_front(ideal_fro
         assert a.tfe == pytest.approx(b.tfe, rel=2e-3) and a.travel <= a.epsilon
     warm_it = sum(p.nlp_iterations for p in front.points)
     assert warm_it <= sum(p.nlp_iterations for p in cold.points)
+
+
+def test_starts_only_where_the_front_may_branch_save_evaluations_not_points(ideal_front):
+    problem, front = ideal_front
+    assert [p.branch for p in front.points] == ["", "none", "none", ""]  # a convex front
+    problem.branch_starts = False  # both warm starts at every point
+    try:
+        both = problem.trace("ideal")
+    finally:
+        problem.branch_starts = True
+    for a, b in zip(front.points, both.points, strict=True):
+        assert a.tfe == pytest.approx(b.tfe, rel=2e-3) and a.travel <= a.epsilon
+    assert front.evaluations < both.evaluations

@@ -87,6 +87,9 @@ class ParetoProblem(TracerDefaults):
         Transcription`; default: the one ``settings.transcription`` names).
     """
 
+    #: Starts beyond the previous point's only where the front may branch (the tracer).
+    branch_starts = True
+
     def __init__(
         self,
         nlp_loop: ClosedLoop,

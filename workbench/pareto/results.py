@@ -79,6 +79,11 @@ class FrontPoint:
         (:func:`workbench.pareto.repeat.resolve_repeat`): ``neighbour`` (its number),
         ``distance`` (scaled ξ), ``tfe_before``, ``sample_tfe``, ``tfe_after``,
         ``samples``, ``feasible``.
+    branch
+        Why more than the warm start from the previous point was solved (``"none"``:
+        nothing; ``"failed"``, ``"worse"``, ``"above_chord"``, with ``"+split"`` or
+        ``"+random"`` where random starts were spent; :class:`workbench.pareto.tracer.
+        EpsilonTracer`); ``""`` for the anchors or a trace that solves both warm starts.
     """
 
     point: int
@@ -122,6 +127,7 @@ class FrontPoint:
     parameters: dict[str, float] = field(default_factory=dict)
     demand_within_range: float = math.nan
     resolved_repeat: dict[str, float] | None = None
+    branch: str = ""
 
     def to_json(self) -> dict[str, Any]:
         """Plain dict with NaN as ``None`` (:func:`workbench.jsonsafe.json_safe`)."""

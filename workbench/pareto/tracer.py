@@ -178,6 +178,21 @@ class TracedProblem(Protocol):
         ...
 
 
+#: A warm-started answer above the chord between its neighbours by more than this
+#: fraction of TFE: the front may branch there (:meth:`EpsilonTracer._where_it_branches`).
+BRANCH_GAIN = 2e-3
+#: Two warm-started answers farther apart than this (max-norm, scaled ξ) disagree.
+BRANCH_DISTANCE = 1e-2
+
+
+def _chord(prev: Any, last: Any, travel: float, obj: Callable[[Any], float]) -> float:
+    """The objective on the chord from ``prev`` to ``last`` at ``travel`` (m)."""
+    span = last.travel - prev.travel
+    if not span > 0:
+        return math.inf
+    return obj(prev) + (obj(last) - obj(prev)) * (travel - prev.travel) / span
+
+
 @dataclass(frozen=True)
 class Finished:
     """A finished point as the tracer carries it on (what a resumed trace restores).
@@ -218,11 +233,17 @@ class TracerDefaults:
     carried
         Names of the attributes the problem carries from one point to the next (a
         resumed trace sets them back, :meth:`restore_state`).
+    branch_starts
+        Walk each point from the previous one and spend the start from No. N and the
+        random starts only where the front may branch
+        (:meth:`EpsilonTracer._where_it_branches`); ``False``: both warm starts at
+        every point, random starts where both fail.
     """
 
     last_gap: float | None = None
     inside: Any = None
     carried: tuple[str, ...] = ()
+    branch_starts: bool = False
 
     def corner_starts(self) -> list[np.ndarray]:
         """No corner starts.
@@ -460,7 +481,7 @@ class EpsilonTracer:
         done: list[Finished] | None = None,
     ) -> list[Any]:
         """Points No. 2 … N − 1: ε spread between the anchors' travels (after ``done``)."""
-        pb, obj, n = self.problem, self.problem.objective_of, self.points
+        pb, n = self.problem, self.points
         points = []
         prev, gap_prev = first, gap_first
         done = done or []
@@ -474,23 +495,15 @@ class EpsilonTracer:
                 continue
             t0 = time.perf_counter()
             pb.begin_point(j, float(eps))
-            # Warm starts from both neighbours, each with the KS gap of its own point;
-            # fresh random starts if both fail or end worse than the previous point,
-            # which is feasible here too (its travel is below this ε). If they all do,
-            # that point is the best known answer at this ε and is reported again (a
-            # local optimum of the NLP does not replace a better known one).
-            starts = [pb.start_of(prev), pb.start_of(last)]
-            res, it = pb.solve_at(float(eps), starts, gaps=[gap_prev, gap_last])
-            gap = pb.last_gap
-            if res is None or (
-                obj(res) >= obj(prev) if self.retry_on_tie else obj(res) > obj(prev)
-            ):
-                again, it2 = pb.solve_at(float(eps), pb.random_starts(self.starts, rng))
-                it += it2
-                if again is not None and (res is None or obj(again) < obj(res)):
-                    res, gap = again, pb.last_gap
-                if res is None or obj(res) > obj(prev):
-                    res, gap = prev, gap_prev
+            if pb.branch_starts:
+                res, gap, it, branch = self._where_it_branches(
+                    float(eps), prev, gap_prev, last, gap_last, rng
+                )
+            else:
+                (res, gap, it), branch = (
+                    self._both_warm(float(eps), prev, gap_prev, last, gap_last, rng),
+                    None,
+                )
             # A point on its neighbour's parameters is checked on the exact model near it
             # (workbench.pareto.repeat): solved again where a sample within ε beats it.
             res, repeat, it3 = pb.check_repeat(j, float(eps), res, {j - 1: prev, n: last})
@@ -499,9 +512,88 @@ class EpsilonTracer:
             point = self.record(j, float(eps), res, it, t0)
             if repeat is not None:
                 point = replace(point, resolved_repeat=repeat)
+            if branch is not None:
+                point = replace(point, branch=branch)
             points.append(self._done(point, res, gap, rng))
             prev, gap_prev = res, gap
         return points
+
+    def _both_warm(
+        self, eps: float, prev: Any, gap_prev: Any, last: Any, gap_last: Any, rng: Any
+    ) -> tuple[Any, float | None, int]:
+        """A point from both neighbours, random starts where both fail: answer, gap, its."""
+        pb, obj = self.problem, self.problem.objective_of
+        # Warm starts from both neighbours, each with the KS gap of its own point;
+        # fresh random starts if both fail or end worse than the previous point,
+        # which is feasible here too (its travel is below this ε). If they all do,
+        # that point is the best known answer at this ε and is reported again (a
+        # local optimum of the NLP does not replace a better known one).
+        starts = [pb.start_of(prev), pb.start_of(last)]
+        res, it = pb.solve_at(eps, starts, gaps=[gap_prev, gap_last])
+        gap = pb.last_gap
+        if res is None or (obj(res) >= obj(prev) if self.retry_on_tie else obj(res) > obj(prev)):
+            res, gap, it = self._random(eps, res, gap, it, prev, gap_prev, rng)
+        return res, gap, it
+
+    def _random(
+        self, eps: float, res: Any, gap: Any, it: int, prev: Any, gap_prev: Any, rng: Any
+    ) -> tuple[Any, float | None, int]:
+        """Fresh random starts beside ``res``; the best, or ``prev`` where all end worse."""
+        pb, obj = self.problem, self.problem.objective_of
+        again, it2 = pb.solve_at(eps, pb.random_starts(self.starts, rng))
+        it += it2
+        if again is not None and (res is None or obj(again) < obj(res)):
+            res, gap = again, pb.last_gap
+        if res is None or obj(res) > obj(prev):
+            res, gap = prev, gap_prev
+        return res, gap, it
+
+    def _where_it_branches(
+        self, eps: float, prev: Any, gap_prev: Any, last: Any, gap_last: Any, rng: Any
+    ) -> tuple[Any, float | None, int, str]:
+        """A point continued from the previous one; more starts only where it may branch.
+
+        The warm start from the previous point comes first. The front may branch there
+        when that answer fails, ends worse than the previous point, or lies above the
+        chord between the previous point and No. N by more than ``BRANCH_GAIN`` (on a
+        convex front every point lies below it): then the warm start from No. N is
+        solved too, and fresh random starts where the two answers disagree (scaled ξ
+        farther apart than ``BRANCH_DISTANCE``) or both still fail or end worse.
+
+        Returns
+        -------
+        answer, gap, iterations, branch
+            ``branch``: ``"none"`` (one warm start), ``"failed"``, ``"worse"``,
+            ``"above_chord"`` (the reason the start from No. N was solved), with
+            ``"+split"`` or ``"+random"`` where random starts were spent.
+        """
+        pb, obj = self.problem, self.problem.objective_of
+        res, it = pb.solve_at(eps, [pb.start_of(prev)], gaps=[gap_prev])
+        gap = pb.last_gap
+        worse = (
+            (lambda a: obj(a) >= obj(prev)) if self.retry_on_tie else (lambda a: obj(a) > obj(prev))
+        )
+        if res is None:
+            branch = "failed"
+        elif worse(res):
+            branch = "worse"
+        elif obj(res) > _chord(prev, last, res.travel, obj) * (1 + BRANCH_GAIN):
+            branch = "above_chord"
+        else:
+            return res, gap, it, "none"
+        other, it2 = pb.solve_at(eps, [pb.start_of(last)], gaps=[gap_last])
+        it += it2
+        split = (
+            res is not None
+            and other is not None
+            and (float(np.max(np.abs(pb.start_of(res) - pb.start_of(other)))) > BRANCH_DISTANCE)
+        )
+        if other is not None and (res is None or obj(other) < obj(res)):
+            res, gap = other, pb.last_gap
+        if split or res is None or worse(res):
+            res, gap, it = self._random(eps, res, gap, it, prev, gap_prev, rng)
+            branch += "+split" if split else "+random"
+        return res, gap, it, branch
 
     def at_epsilons(self, epsilons: list[float]) -> list[Any]:
         """The NLP at each given ε, in the given order (``workbench pareto --epsilon``).

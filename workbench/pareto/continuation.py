@@ -1,11 +1,16 @@
 """Continuation along ε from the previous point's primal–dual answer (issue 18 item 3).
 
-A point of the front is warm-started from its neighbours' answers (their ξ); here Ipopt
-also gets their multipliers (CasADi ``nlpsol`` ``lam_x0``, ``lam_g0``) with
-``warm_start_init_point yes``, so that the interior point does not start again from
-the central path when the answer moved only a little with ε. The same holds for the
-outer ε corrections of one start (:mod:`workbench.pareto.corrections`): each correction
-starts from the primal–dual answer of the one before.
+Ipopt gets the multipliers of an earlier answer (CasADi ``nlpsol`` ``lam_x0``,
+``lam_g0``) with ``warm_start_init_point yes``, so that the interior point does not start
+again from the central path where the answer moves only a little with ε
+(:attr:`workbench.pareto.ParetoProblem.continuation`):
+
+- ``"corrections"`` (the default): each outer ε correction of a start
+  (:mod:`workbench.pareto.corrections`) from the primal–dual answer of the one before;
+- ``"points"``: also each point's warm start from its neighbour's multipliers. Measured
+  and left off (docs/science.md §6): on the AT1x ideal front (8 s) it ended No. 2 1.2 %
+  worse;
+- ``"off"``: every solve from the primal start alone.
 
 Which multipliers go with which start: every ε-point's answer (after the exact
 re-evaluation and the polish) leaves the multipliers of the NLP answer it came from

@@ -20,7 +20,8 @@ Each further line is one finished point, in the order the tracer finishes them
 - ``theta``: the decision vector of the exact answer (``null`` without one), re-evaluated
   on the exact model to warm-start the points after it;
 - ``gap``: the KS gap (m) the tracer carries with the point; ``state``: the problem's own
-  (its last KS gap ``ks_gap``, m); ``rng``: the random generator's state after the point
+  (its last KS gap ``ks_gap``, m; ``duals``, the multipliers kept for warm starts,
+  :mod:`workbench.pareto.continuation`); ``rng``: the random generator's state after the point
   (of the seeded starts, ``seed`` in the header's settings);
 - ``evaluations``, ``seconds``: the front's model evaluations and wall time so far.
 

@@ -5,7 +5,11 @@ refined to the least objective at that travel; No. N, the least objective with t
 at the limit. ε is then spread evenly between their travels, each point warm-started from
 both neighbours, with fresh seeded random starts where the warm starts fail or end worse
 than the previous point (which, feasible at this ε too, is reported again if nothing beats
-it). The problem walked over is any :class:`TracedProblem`:
+it). Where the problem asks for it (``branch_starts``, the nominal front), each point is
+solved from the previous one first and the start from No. N and the random starts are
+spent only where the front may branch (:meth:`EpsilonTracer._where_it_branches`); a point
+that repeats a neighbour's parameters is checked by the problem
+(:meth:`TracedProblem.check_repeat`). The problem walked over is any :class:`TracedProblem`:
 :class:`workbench.pareto.ParetoProblem` (the nominal front) and
 :class:`workbench.robust.RobustProblem` (one front over occupant scenarios).
 """

@@ -96,13 +96,42 @@ def test_a_resumed_trace_equals_an_uninterrupted_one(tmp_path, monkeypatch, caps
     assert "points 4 (this run: 5)" in capsys.readouterr().err
 
 
-def test_resume_without_a_points_file_or_with_epsilon_is_refused(tmp_path, capsys):
+def test_resume_without_a_points_file_is_refused(tmp_path, capsys):
     design = tiny_design(tmp_path)
     args = ["pareto", str(design), "--system", "ideal", "--out", str(tmp_path / "r"), "--resume"]
     assert main(args) == 2
     assert "no points file points_ideal.jsonl" in capsys.readouterr().err
     assert main([*args, "--epsilon", "0.004"]) == 2
-    assert "--resume continues a traced front: not with --epsilon" in capsys.readouterr().err
+    assert "no points file points_ideal_epsilon.jsonl" in capsys.readouterr().err
+
+
+def test_a_resumed_epsilon_run_equals_an_uninterrupted_one(tmp_path, monkeypatch, capsys):
+    design = tiny_design(tmp_path)
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    args = ["pareto", str(design), "--system", "ideal", "--epsilon", "0.004,0.008,0.006"]
+    args += ["--json", "--out"]
+    assert main([*args, str(whole)]) == 0
+    uninterrupted = json.loads(capsys.readouterr().out)
+    reference = _lines(points_path(whole, "ideal_epsilon"))
+    assert reference[0]["epsilons"] == [0.004, 0.008, 0.006]
+    assert [e["point"]["point"] for e in reference[1:]] == [1, 2, 3]  # in the given order
+    _interrupt_at(monkeypatch, 3)  # killed as No. 3 is reported: No. 1 and No. 2 written
+    assert main([*args, str(cut)]) == 130
+    assert len(_lines(points_path(cut, "ideal_epsilon"))) == 3
+    monkeypatch.setattr(points_log, "report_point", report_point)
+    capsys.readouterr()
+    assert main([*args, str(cut), "--resume"]) == 0
+    out, err = capsys.readouterr()
+    assert "resumed after 2 of 3 points" in err
+    assert _without_seconds(json.loads(out)) == _without_seconds(uninterrupted)
+    assert _without_seconds(_lines(points_path(cut, "ideal_epsilon"))) == _without_seconds(
+        reference
+    )
+    other = [a if a != "0.004,0.008,0.006" else "0.004,0.008,0.007" for a in args]
+    assert main([*other, str(cut), "--resume"]) == 2
+    assert "epsilons [0.004, 0.008, 0.006] (this run: [0.004, 0.008, 0.007])" in (
+        capsys.readouterr().err
+    )
 
 
 SETTINGS = ParetoSettings(k1_bounds=(-1e5, 5e4), k2_bounds=(-1e4, 1e4), points=4)

@@ -60,8 +60,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--resume",
         action="store_true",
         help="continue the front from the points already written to --out's "
-        "points_<system>.jsonl (same design file, system and settings); the result equals "
-        "an uninterrupted trace",
+        "points_<system>.jsonl (with --epsilon: points_<system>_epsilon.jsonl; same design "
+        "file, system, settings and ε); the result equals an uninterrupted run",
     )
     p.add_argument("--starts", type=int, help="override the random starts per anchor")
     p.add_argument(
@@ -150,8 +150,6 @@ def cmd_pareto(args: argparse.Namespace) -> int:
         if getattr(args, "resume", False):
             raise InputError("--resume continues one design's front: not with --robust")
         return cmd_robust(args)
-    if getattr(args, "resume", False) and args.epsilon is not None:
-        raise InputError("--resume continues a traced front: not with --epsilon")
     epsilons = parse_epsilons(args.epsilon) if args.epsilon is not None else None
     design = load_design(args.design)
     if args.system == "passive" and args.idealisations:
@@ -265,14 +263,13 @@ def _pareto(args: argparse.Namespace, design: Any, out: Path) -> int:
 
 
 def _points_log(args: argparse.Namespace, design: Any, problem: Any, out: Path) -> Any:
-    """The trace's points file (``--resume``: read back and checked), or ``None`` for
-    ``--epsilon``."""
-    if getattr(args, "epsilons", None):
-        return None
+    """The trace's points file (``--resume``: read back and checked); for ``--epsilon``
+    ``points_<S>_epsilon.jsonl``, its header holding the ε."""
+    epsilons = getattr(args, "epsilons", None)
     header = PointsLog.make_header(
-        design.name, args.system, Path(design.path).read_bytes(), problem.settings
+        design.name, args.system, Path(design.path).read_bytes(), problem.settings, epsilons
     )
-    path = points_path(out, args.system)
+    path = points_path(out, args.system if epsilons is None else f"{args.system}_epsilon")
     if getattr(args, "resume", False):
         log_ = PointsLog.resume(path, header)
         log.info("resuming from %s: %d points finished", path, len(log_.entries))

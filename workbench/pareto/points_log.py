@@ -125,7 +125,12 @@ class PointsLog:
 
     @classmethod
     def make_header(
-        cls, design: str, system: str, design_text: bytes, settings: ParetoSettings
+        cls,
+        design: str,
+        system: str,
+        design_text: bytes,
+        settings: ParetoSettings,
+        epsilons: list[float] | None = None,
     ) -> dict[str, Any]:
         """The header of a trace's points file.
 
@@ -139,13 +144,16 @@ class PointsLog:
             The design file's content (fingerprinted).
         settings : ParetoSettings
             The trace's settings.
+        epsilons : list of float, optional
+            The travel limits ε (m) of a ``pareto --epsilon`` run (fingerprinted; the
+            header's ``epsilons``), solved in their order.
 
         Returns
         -------
         dict
             The header.
         """
-        return {
+        header = {
             "kind": POINTS_KIND,
             "version": _VERSION,
             "design": design,
@@ -153,6 +161,11 @@ class PointsLog:
             "fingerprint": trace_fingerprint(design_text, system, settings),
             "settings": json_safe(asdict(settings)),
         }
+        if epsilons is not None:
+            header["epsilons"] = [float(e) for e in epsilons]
+            text = design_text + b"\0epsilons " + _line(header["epsilons"]).encode("utf-8")
+            header["fingerprint"] = trace_fingerprint(text, system, settings)
+        return header
 
     @classmethod
     def begin(cls, path: Path, header: dict[str, Any]) -> PointsLog:
@@ -224,8 +237,9 @@ class PointsLog:
 
     def _check_order(self) -> None:
         """Every entry has its keys, in the order the tracer finishes points."""
-        n = int(self.header["settings"]["points"])
-        order = [1, n, *range(2, n)]
+        eps = self.header.get("epsilons")
+        n = int(self.header["settings"]["points"]) if eps is None else len(eps)
+        order = [1, n, *range(2, n)] if eps is None else list(range(1, n + 1))
         if len(self.entries) > n:
             raise InputError(
                 f"points file: {len(self.entries)} points for a front of {n}", str(self.path)
@@ -263,9 +277,9 @@ def _same_trace(found: dict[str, Any], header: dict[str, Any], path: Path) -> No
     if found.get("fingerprint") == header["fingerprint"]:
         return
     what = []
-    for key in ("design", "system"):
-        if found.get(key) != header[key]:
-            what.append(f"{key} {found.get(key)!r} (this run: {header[key]!r})")
+    for key in ("design", "system", "epsilons"):
+        if found.get(key) != header.get(key):
+            what.append(f"{key} {found.get(key)!r} (this run: {header.get(key)!r})")
     old, new = found.get("settings") or {}, header["settings"]
     what += [
         f"{k} {old.get(k)!r} (this run: {new.get(k)!r})"
@@ -298,12 +312,16 @@ def _point_of(row: dict[str, Any]) -> FrontPoint:
 def _restored(problem: Any, log: PointsLog) -> list[Finished]:
     """The finished points of ``log`` for the tracer; the answers it needs re-evaluated.
 
-    The tracer warm-starts from No. 1, No. N and the last point finished: those answers
-    are re-evaluated on the exact model from their decision vectors (deterministic, so
-    the same evaluations; checked against the stored TFE).
+    The tracer warm-starts from No. 1, No. N and the last point finished (an
+    ``--epsilon`` run: the last point with an answer): those answers are re-evaluated
+    on the exact model from their decision vectors (deterministic, so the same
+    evaluations; checked against the stored TFE).
     """
     out = []
     need = {0, 1, len(log.entries) - 1}
+    if "epsilons" in log.header:
+        with_answer = [k for k, e in enumerate(log.entries) if e["theta"] is not None]
+        need = set(with_answer[-1:])
     for k, e in enumerate(log.entries):
         answer = None
         fp = _point_of(e["point"])
@@ -337,7 +355,8 @@ def trace_front(
     passive : dict, optional
         The passive seat's summary, stored with the front.
     epsilons : list of float, optional
-        Travel limits ε (m) to solve at instead of the trace (no points file then).
+        Travel limits ε (m) to solve at instead of the trace (its points file is
+        ``points_<system>_epsilon.jsonl``, whose header holds them).
     points_log : PointsLog, optional
         Where each finished point is written; with entries, the trace resumes after them.
 
@@ -352,7 +371,7 @@ def trace_front(
     n = len(epsilons) if epsilons else s.points
     t_start = time.perf_counter()
     resumed: list[Finished] = []
-    if points_log is not None and points_log.entries and epsilons is None:
+    if points_log is not None and points_log.entries:
         resumed = _restored(problem, points_log)
         last = points_log.entries[-1]
         e0 = problem.evaluations - int(last["evaluations"])
@@ -381,7 +400,7 @@ def trace_front(
     tracer = EpsilonTracer(
         problem, problem.travel_limit, n, s.starts, s.seed, record, failed, resumed=resumed
     )
-    if points_log is not None and epsilons is None:
+    if points_log is not None:
         tracer.finished = finished
     points = tracer.trace() if epsilons is None else tracer.at_epsilons(epsilons)
     problem.inside.label = ""

@@ -602,7 +602,10 @@ class EpsilonTracer:
     def at_epsilons(self, epsilons: list[float]) -> list[Any]:
         """The NLP at each given ε, in the given order (``workbench pareto --epsilon``).
 
-        Each from the corners, seeded random starts and the previous point.
+        Each from the corners, seeded random starts and the previous point. Each point
+        is handed to :attr:`finished` as it is finished; with :attr:`resumed`, the run
+        walks on after those points (their generator's and problem's state, the last
+        answer).
 
         Parameters
         ----------
@@ -621,9 +624,16 @@ class EpsilonTracer:
         bad = [e for e in eps_list if not (math.isfinite(e) and e > 0)]
         if not eps_list or bad:
             raise InputError(f"--epsilon: {bad or 'none'}; expected travel limits > 0 in m")
+        done = list(self.resumed)
+        if len(done) > len(eps_list):
+            raise InputError(f"resume: {len(done)} finished points for {len(eps_list)} ε")
         corners = pb.corner_starts()
-        points, prev = [], None
-        for no, eps in enumerate(eps_list, 1):
+        points, prev = [d.point for d in done], None
+        if done:  # walk on as the run that finished them would have
+            rng.bit_generator.state = done[-1].rng
+            pb.restore_state(done[-1].state)
+            prev = next((d.answer for d in reversed(done) if d.answer is not None), None)
+        for no, eps in enumerate(eps_list[len(done) :], len(done) + 1):
             t0 = time.perf_counter()
             pb.begin_point(no, eps)
             starts = corners + pb.random_starts(self.starts, rng)
@@ -632,5 +642,5 @@ class EpsilonTracer:
             res, it = pb.solve_at(eps, starts)
             if res is not None:
                 prev = res
-            points.append(self.record(no, eps, res, it, t0))
+            points.append(self._done(self.record(no, eps, res, it, t0), res, pb.last_gap, rng))
         return points

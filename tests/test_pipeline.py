@@ -171,3 +171,39 @@ def test_a_worker_that_dies_is_a_solver_error_naming_the_front(
         trace_fronts(design, ["active"], tmp_path, workers=2)
     killer.join()
     assert "none" in str(err.value) and not (tmp_path / "pareto_active.json").exists()
+
+
+def _without_seconds(obj):
+    if isinstance(obj, dict):
+        return {k: _without_seconds(v) for k, v in obj.items() if k != "seconds"}
+    if isinstance(obj, list):
+        return [_without_seconds(v) for v in obj]
+    return obj
+
+
+def test_run_writes_each_fronts_points_and_resumes_from_them(
+    active_design: Path, tmp_path: Path
+) -> None:
+    """`run` writes points_<system>.jsonl as points finish; `run --resume` goes on after
+    them to the same front; a points file of other settings is traced afresh."""
+    from workbench.pipeline import trace_fronts
+
+    text = active_design.read_text() + (
+        "\n[pareto]\nk1 = [-1000000.0, 50000.0]\nk2 = [-100000.0, 10000.0]\npoints = 3\n"
+        "starts = 1\nspread_seeds = 1\n"
+    )
+    active_design.write_text(text.replace("duration = 20.0", "duration = 9.0"))
+    design = load_design(active_design)
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    whole.mkdir()
+    cut.mkdir()
+    uninterrupted = trace_fronts(design, ["active"], whole, workers=1)["active"]
+    lines = (whole / "points_active.jsonl").read_text().splitlines()
+    assert [json.loads(t)["point"]["point"] for t in lines[1:]] == [1, 3, 2]
+    (cut / "points_active.jsonl").write_text("\n".join(lines[:3]) + "\n")  # killed at No. 2
+    resumed = trace_fronts(design, ["active"], cut, workers=1, resume=True)["active"]
+    assert _without_seconds(resumed) == _without_seconds(uninterrupted)
+    header = json.loads(lines[0]) | {"fingerprint": "another trace's"}
+    (cut / "points_active.jsonl").write_text(json.dumps(header) + "\n" + lines[1] + "\n")
+    again = trace_fronts(design, ["active"], cut, workers=1, resume=True)["active"]
+    assert _without_seconds(again) == _without_seconds(uninterrupted)

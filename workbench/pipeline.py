@@ -29,6 +29,7 @@ from workbench.errors import InputError, SolverError
 from workbench.identify import identify_study, install_fit
 from workbench.limit_comparison import LimitSettings
 from workbench.outputs import versions, write_json
+from workbench.pareto.points_log import PointsLog, points_path
 from workbench.provenance import read_provenance
 from workbench.report import write_evaluation, write_front
 from workbench.studies import Design, load_design
@@ -56,10 +57,13 @@ def _trace_one(
     quiet: bool,
     worker: bool = True,
     element_dir: str | None = None,
+    resume: bool = False,
 ) -> dict[str, Any]:
     """Trace one front from the design file and write it; return its JSON.
 
-    In a worker process (``worker``) the workbench logger is set up there first.
+    In a worker process (``worker``) the workbench logger is set up there first. Each
+    finished point goes to ``out/points_<system>.jsonl``; with ``resume`` the front goes
+    on after the points there (:func:`_points_log`).
     """
     if worker and not quiet:
         _worker_logging(f" [{system}]")
@@ -68,13 +72,37 @@ def _trace_one(
     design = load_design(design_path, element_dir)
     problem = design.pareto_problem(system, progress=logging.getLogger("workbench").info)
     passive = design.simulate("passive").summary(design.suspension.travel_kind)
-    front = problem.trace(system, passive={k: passive[k] for k in ("tfe", "travel", "travel_rms")})
+    front = problem.trace(
+        system,
+        passive={k: passive[k] for k in ("tfe", "travel", "travel_rms")},
+        points_log=_points_log(design, system, problem, Path(out), resume),
+    )
     write_front(design, front, Path(out))
     return front.to_json()
 
 
+def _points_log(design: Design, system: str, problem: Any, out: Path, resume: bool) -> PointsLog:
+    """The front's points file: read back with ``resume`` where it is this trace's, else
+    begun afresh (a missing file, or one of another design or settings, with a warning:
+    a run resumed goes on with what it can)."""
+    header = PointsLog.make_header(
+        design.name, system, Path(design.path).read_bytes(), problem.settings
+    )
+    path = points_path(out, system)
+    if resume and path.is_file():
+        try:
+            return PointsLog.resume(path, header)
+        except InputError as err:
+            log.warning("%s: %s; tracing the %s front afresh", path, err, system)
+    return PointsLog.begin(path, header)
+
+
 def trace_fronts(
-    design: Design, systems: list[str], out: Path, workers: int | None = None
+    design: Design,
+    systems: list[str],
+    out: Path,
+    workers: int | None = None,
+    resume: bool = False,
 ) -> dict[str, dict[str, Any]]:
     """Trace the fronts of ``systems`` in parallel processes; returns their JSON by system.
 
@@ -85,10 +113,14 @@ def trace_fronts(
     systems : list of str
         Controlled systems to trace.
     out : Path
-        Output folder: each front lands there as ``pareto_<system>.json`` when it is done.
+        Output folder: each front lands there as ``pareto_<system>.json`` when it is done,
+        each finished point in ``points_<system>.jsonl`` as it finishes.
     workers : int or None
         Worker processes (default: ``WORKBENCH_WORKERS`` if set, else the number of
         cores, at most the number of systems).
+    resume : bool
+        Continue each front from the points in ``points_<system>.jsonl`` (``run
+        --resume``; a front without a points file of this trace is traced afresh).
     """
     if not systems:
         return {}
@@ -100,11 +132,13 @@ def trace_fronts(
     edir = str(design.element_dir) if design.element_dir is not None else None
     if workers == 1:
         for system in systems:
-            results[system] = _trace_one(str(design.path), system, str(out), quiet, False, edir)
+            results[system] = _trace_one(
+                str(design.path), system, str(out), quiet, False, edir, resume
+            )
         return results
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         futures = {
-            pool.submit(_trace_one, str(design.path), s, str(out), quiet, True, edir): s
+            pool.submit(_trace_one, str(design.path), s, str(out), quiet, True, edir, resume): s
             for s in systems
         }
         for fut in as_completed(futures):
@@ -268,6 +302,7 @@ def run_design(
     refit: bool = False,
     data_root: Path | None = None,
     limit: LimitSettings | None = None,
+    resume: bool = False,
 ) -> dict[str, Any]:
     """The whole chain the workbench does for a design, with a report.
 
@@ -285,6 +320,8 @@ def run_design(
     limit : LimitSettings or None
         Also each system's limit of performance beside its front (``run --limit``);
         ``None``: not traced.
+    resume : bool
+        Continue each front from its points file in ``out`` (``run --resume``).
 
     Returns
     -------
@@ -326,7 +363,7 @@ def run_design(
             steps,
             ", ".join(controlled),
         )
-        fronts = trace_fronts(design, controlled, out)
+        fronts = trace_fronts(design, controlled, out, resume=resume)
     log.info("[%d/%d] comparison and report", steps, steps)
     result = write_run_report(design, passive, fronts, out, limit=limit)
     result["seconds"] = time.perf_counter() - t0

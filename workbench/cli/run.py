@@ -56,6 +56,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--data-root", help="with --refit: folder of the measured data (default: the studies')"
     )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue each front from the points already in --out's points_<system>.jsonl "
+        "(a front without a points file of this design and settings is traced afresh)",
+    )
     add_limit_arguments(p)
     p.set_defaults(func=cmd_run)
     return p
@@ -82,7 +88,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise InputError("--data-root is for --refit (the measured data of a fresh fit)")
     limit = limit_settings(args, design)
     with output_lock(out):  # one lock for the run: its worker processes write under it
-        result = run_design(design, out, refit=args.refit, data_root=data_root, limit=limit)
+        result = run_design(
+            design, out, refit=args.refit, data_root=data_root, limit=limit, resume=args.resume
+        )
     if args.json:
         print_json(result)
     else:

@@ -27,6 +27,7 @@ def corrected_point(
     starts: list[np.ndarray],
     least_travel: bool = False,
     gaps: list[float | None] | None = None,
+    polish: bool = True,
 ) -> tuple[tuple[GainEvaluation, int] | None, int]:
     """Best exact answer over the starts, with the outer ε correction.
 
@@ -58,6 +59,8 @@ def corrected_point(
         Solve anchor No. 1 (least travel) instead.
     gaps : list, optional
         The KS gap (m) each start brings, parallel to ``starts``.
+    polish : bool
+        Polish the best answer on the exact model (``False``: the caller does).
 
     Returns
     -------
@@ -91,7 +94,7 @@ def corrected_point(
             best_key = best.tfe + penalty(problem, problem.theta_of(best)) if best else math.inf
         if key < best_key:
             best, best_gap, best_dual = ev, gap, dual
-    if best is not None:
+    if best is not None and polish:
         best = problem.polish(best, eps, least_travel)
         if problem.continuation == "points" and not least_travel:  # for the next point
             remember(problem, problem.start_of(best), best_dual)

@@ -528,7 +528,8 @@ class ParetoProblem(TracerDefaults):
     def solve_point(
         self, eps: float, starts: list[np.ndarray], least_travel: bool = False
     ) -> tuple[tuple[GainEvaluation, int] | None, int]:
-        """One point of the front: the best exact answer over ``starts`` (see ``_point``).
+        """One point of the front: the best exact answer over ``starts``
+        (:func:`workbench.pareto.corrections.corrected_point`).
 
         Parameters
         ----------
@@ -545,18 +546,7 @@ class ParetoProblem(TracerDefaults):
             ``(evaluation, iterations)`` of the best answer, or ``None`` when no start
             met ε; and the Ipopt iterations over all starts.
         """
-        return self._point(eps, starts, least_travel)
-
-    def _point(
-        self,
-        eps: float,
-        starts: list[np.ndarray],
-        least_travel: bool = False,
-        gaps: list[float | None] | None = None,
-    ) -> tuple[tuple[GainEvaluation, int] | None, int]:
-        """Best exact answer over the starts, with the outer ε correction
-        (:func:`workbench.pareto.corrections.corrected_point`)."""
-        return corrected_point(self, eps, starts, least_travel, gaps)
+        return corrected_point(self, eps, starts, least_travel)
 
     def reset(self) -> None:
         """Forget the KS gap and multipliers of earlier solves (a trace starts from here)."""
@@ -650,6 +640,7 @@ class ParetoProblem(TracerDefaults):
         starts: list[np.ndarray],
         least_travel: bool = False,
         gaps: list[float | None] | None = None,
+        polish: bool = True,
     ) -> tuple[GainEvaluation | None, int]:
         """The best exact answer over ``starts`` at ε, or ``None``; the iterations.
 
@@ -662,7 +653,11 @@ class ParetoProblem(TracerDefaults):
         least_travel : bool
             Solve anchor No. 1 (least travel) instead.
         gaps : list, optional
-            The KS gap (m) each start brings (see ``_point``).
+            The KS gap (m) each start brings (:func:`workbench.pareto.corrections.
+            corrected_point`, the outer ε correction).
+        polish : bool
+            Polish the best answer (:meth:`polish`); ``False``: the caller does, once
+            over the answers of several calls (the tracer's branch rule).
 
         Returns
         -------
@@ -670,7 +665,7 @@ class ParetoProblem(TracerDefaults):
             The exact evaluation of the best answer (``None`` when no start met ε) and
             the Ipopt iterations over all starts.
         """
-        res, iters = self._point(eps, starts, least_travel, gaps)
+        res, iters = corrected_point(self, eps, starts, least_travel, gaps, polish)
         return (None if res is None else res[0]), iters
 
     def start_of(self, answer: GainEvaluation) -> np.ndarray:

@@ -81,8 +81,9 @@ class FrontPoint:
         ``samples``, ``feasible``.
     branch
         Why more than the warm start from the previous point was solved (``"none"``:
-        nothing; ``"failed"``, ``"worse"``, ``"above_chord"``, with ``"+split"`` or
-        ``"+random"`` where random starts were spent; :class:`workbench.pareto.tracer.
+        nothing; ``"failed"``, ``"worse"``, ``"above_chord"``, with ``"+split"`` where
+        the two warm-started answers disagree and ``"+random"`` where random starts were
+        spent; :class:`workbench.pareto.tracer.
         EpsilonTracer`); ``""`` for the anchors or a trace that solves both warm starts.
     """
 

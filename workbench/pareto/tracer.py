@@ -561,42 +561,51 @@ class EpsilonTracer:
         when that answer fails, ends worse than the previous point, or lies above the
         chord between the previous point and No. N by more than ``BRANCH_GAIN`` (on a
         convex front every point lies below it): then the warm start from No. N is
-        solved too, and fresh random starts where the two answers disagree (scaled ξ
-        farther apart than ``BRANCH_DISTANCE``) or both still fail or end worse.
+        solved too, and fresh random starts where the better of the two still fails or
+        ends worse, or where the two disagree (two branches) and the better still lies
+        above the chord (a concave stretch of the front alone, the semi-active seat's
+        fall into No. N, spends none). The answers are polished once, the best of
+        them (as where both warm starts are solved together); the problem's
+        ``solve_at`` takes ``polish`` and it has ``polish`` (:class:`workbench.pareto.
+        ParetoProblem`).
 
         Returns
         -------
         answer, gap, iterations, branch
             ``branch``: ``"none"`` (one warm start), ``"failed"``, ``"worse"``,
-            ``"above_chord"`` (the reason the start from No. N was solved), with
-            ``"+split"`` or ``"+random"`` where random starts were spent.
+            ``"above_chord"`` (why the start from No. N was solved), with ``"+split"``
+            where the two answers disagree (scaled ξ farther apart than
+            ``BRANCH_DISTANCE``) and ``"+random"`` where random starts were spent.
         """
         pb, obj = self.problem, self.problem.objective_of
-        res, it = pb.solve_at(eps, [pb.start_of(prev)], gaps=[gap_prev])
+        res, it = pb.solve_at(eps, [pb.start_of(prev)], gaps=[gap_prev], polish=False)
         gap = pb.last_gap
-        worse = (
-            (lambda a: obj(a) >= obj(prev)) if self.retry_on_tie else (lambda a: obj(a) > obj(prev))
-        )
-        if res is None:
-            branch = "failed"
-        elif worse(res):
-            branch = "worse"
-        elif obj(res) > _chord(prev, last, res.travel, obj) * (1 + BRANCH_GAIN):
-            branch = "above_chord"
-        else:
-            return res, gap, it, "none"
-        other, it2 = pb.solve_at(eps, [pb.start_of(last)], gaps=[gap_last])
+
+        def suspect(a: Any) -> str:
+            if a is None:
+                return "failed"
+            if obj(a) >= obj(prev) if self.retry_on_tie else obj(a) > obj(prev):
+                return "worse"
+            if obj(a) > _chord(prev, last, a.travel, obj) * (1 + BRANCH_GAIN):
+                return "above_chord"
+            return ""
+
+        branch = suspect(res)
+        if not branch:
+            return pb.polish(res, eps), gap, it, "none"
+        other, it2 = pb.solve_at(eps, [pb.start_of(last)], gaps=[gap_last], polish=False)
         it += it2
-        split = (
-            res is not None
-            and other is not None
-            and (float(np.max(np.abs(pb.start_of(res) - pb.start_of(other)))) > BRANCH_DISTANCE)
-        )
+        if res is not None and other is not None:
+            d = float(np.max(np.abs(pb.start_of(res) - pb.start_of(other))))
+            branch += "+split" if d > BRANCH_DISTANCE else ""
         if other is not None and (res is None or obj(other) < obj(res)):
             res, gap = other, pb.last_gap
-        if split or res is None or worse(res):
+        if res is not None:
+            res = pb.polish(res, eps)
+        still = suspect(res)
+        if still in ("failed", "worse") or (still and branch.endswith("+split")):
             res, gap, it = self._random(eps, res, gap, it, prev, gap_prev, rng)
-            branch += "+split" if split else "+random"
+            branch += "+random"
         return res, gap, it, branch
 
     def at_epsilons(self, epsilons: list[float]) -> list[Any]:

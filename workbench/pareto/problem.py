@@ -89,6 +89,13 @@ class ParetoProblem(TracerDefaults):
 
     #: Starts beyond the previous point's only where the front may branch (the tracer).
     branch_starts = True
+    #: Ipopt warm-started with multipliers (:mod:`workbench.pareto.continuation`):
+    #: ``"corrections"`` (each ε correction from the one before), ``"points"`` (also
+    #: each point from its neighbours'), ``"off"``.
+    continuation = "corrections"
+    #: From point to point of a trace (a resume restores them): the KS gap and the
+    #: multipliers kept (``duals``, :mod:`workbench.pareto.continuation`).
+    carried = ("ks_gap", "duals")
 
     def __init__(
         self,
@@ -123,14 +130,7 @@ class ParetoProblem(TracerDefaults):
         self.progress = progress or log.info
         #: Where the point being solved is (:class:`workbench.pareto.progress.PointProgress`).
         self.inside = PointProgress(lambda line: self.progress(line))
-        # From point to point of a trace (a resume restores them): the KS gap and the
-        # multipliers of the answers (workbench.pareto.continuation).
-        self.carried = ("ks_gap", "duals")
-        self.duals: dict[str, list[list[float]]] = {}
-        #: Ipopt warm-started with multipliers (:mod:`workbench.pareto.continuation`):
-        #: ``"corrections"`` (each ε correction from the one before), ``"points"`` (also
-        #: each point from its neighbours'), ``"off"``.
-        self.continuation = "corrections"
+        self.duals: dict[str, list[list[float]]] = {}  # multipliers kept, by ξ
         self.design = design
         self.travel_kind = travel_kind
         self.spread_motions = list(spread_motions or [])

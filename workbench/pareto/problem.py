@@ -20,11 +20,14 @@ from workbench.closed_loop import ClosedLoop, Simulation
 from workbench.design_space import DesignSpace
 from workbench.errors import InputError
 from workbench.evaluation import GainEvaluation, GainEvaluator
+from workbench.pareto.continuation import warm_solver
 from workbench.pareto.corrections import corrected_point
+from workbench.pareto.finish import delayed_evaluator
 from workbench.pareto.flat import detect, penalty_expr
 from workbench.pareto.points_log import PointsLog, trace_front
 from workbench.pareto.polish import compass_search
 from workbench.pareto.progress import IpoptIterations, PointProgress
+from workbench.pareto.repeat import resolve_repeat
 from workbench.pareto.results import Front
 from workbench.pareto.settings import TRAVEL_TOL, ParetoSettings, is_budget
 from workbench.pareto.tracer import TracerDefaults
@@ -84,6 +87,16 @@ class ParetoProblem(TracerDefaults):
         Transcription`; default: the one ``settings.transcription`` names).
     """
 
+    #: Starts beyond the previous point's only where the front may branch (the tracer).
+    branch_starts = True
+    #: Ipopt warm-started with multipliers (:mod:`workbench.pareto.continuation`):
+    #: ``"corrections"`` (each ε correction from the one before), ``"points"`` (also
+    #: each point from its neighbours'), ``"off"``.
+    continuation = "corrections"
+    #: From point to point of a trace (a resume restores them): the KS gap and the
+    #: multipliers kept (``duals``, :mod:`workbench.pareto.continuation`).
+    carried = ("ks_gap", "duals")
+
     def __init__(
         self,
         nlp_loop: ClosedLoop,
@@ -117,7 +130,7 @@ class ParetoProblem(TracerDefaults):
         self.progress = progress or log.info
         #: Where the point being solved is (:class:`workbench.pareto.progress.PointProgress`).
         self.inside = PointProgress(lambda line: self.progress(line))
-        self.carried = ("ks_gap",)  # from point to point of a trace (a resume restores it)
+        self.duals: dict[str, list[list[float]]] = {}  # multipliers kept, by ξ
         self.design = design
         self.travel_kind = travel_kind
         self.spread_motions = list(spread_motions or [])
@@ -363,8 +376,8 @@ class ParetoProblem(TracerDefaults):
         # Objective: TFE, or the travel (relative) for anchor No. 1.
         f = (1 - mode) * (tfe + penalty_expr(self, xi)) + mode * ks / self.travel_limit
         g = ca.vertcat(*tr.dynamics, (ks - eps) / self.travel_limit * (1 - mode), *g_margin)
-        nlp = {"x": tr.w, "f": f, "g": g, "p": ca.vertcat(eps, mode)}
-        opts = {
+        self.nlp = nlp = {"x": tr.w, "f": f, "g": g, "p": ca.vertcat(eps, mode)}
+        self.nlp_options = opts = {
             "ipopt.hessian_approximation": "limited-memory",
             "ipopt.max_iter": s.max_iter,
             "ipopt.tol": 1e-6,
@@ -410,9 +423,13 @@ class ParetoProblem(TracerDefaults):
         return shooting_function(self, loop)
 
     def solve(
-        self, eps: float, xi0: np.ndarray, least_travel: bool = False
+        self,
+        eps: float,
+        xi0: np.ndarray,
+        least_travel: bool = False,
+        dual: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, int, str, float]:
-        """One NLP from ``xi0``.
+        """One NLP from ``xi0`` (its multipliers are left in ``last_dual_solve``).
 
         Parameters
         ----------
@@ -422,6 +439,8 @@ class ParetoProblem(TracerDefaults):
             Scaled starting variables ξ0.
         least_travel : bool
             Minimise the travel (anchor No. 1) instead of TFE.
+        dual : tuple, optional
+            ``(lam_x, lam_g)`` to warm-start Ipopt with (:mod:`workbench.pareto.continuation`).
 
         Returns
         -------
@@ -430,15 +449,13 @@ class ParetoProblem(TracerDefaults):
             NLP's KS travel at the solution (m).
         """
         w0 = self.transcribed.initial(xi0)
-        res = self.solver(
-            x0=w0,
-            lbx=self.lbw,
-            ubx=self.ubw,
-            lbg=self.lbg,
-            ubg=self.ubg,
-            p=[eps, 1.0 if least_travel else 0.0],
-        )
-        st = self.solver.stats()
+        args = {"lbx": self.lbw, "ubx": self.ubw, "lbg": self.lbg, "ubg": self.ubg}
+        solver = self.solver if dual is None else warm_solver(self)
+        if dual is not None:
+            args |= {"lam_x0": dual[0], "lam_g0": dual[1]}
+        res = solver(x0=w0, p=[eps, 1.0 if least_travel else 0.0], **args)
+        st = solver.stats()
+        self.last_dual_solve = (np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel())
         self.evaluations += int(st.get("iter_count", 0)) + 1
         xi = np.clip(np.asarray(res["x"]).ravel()[: self.space.size], 0.0, 1.0)
         g = np.asarray(res["g"]).ravel()
@@ -511,7 +528,8 @@ class ParetoProblem(TracerDefaults):
     def solve_point(
         self, eps: float, starts: list[np.ndarray], least_travel: bool = False
     ) -> tuple[tuple[GainEvaluation, int] | None, int]:
-        """One point of the front: the best exact answer over ``starts`` (see ``_point``).
+        """One point of the front: the best exact answer over ``starts``
+        (:func:`workbench.pareto.corrections.corrected_point`).
 
         Parameters
         ----------
@@ -528,22 +546,11 @@ class ParetoProblem(TracerDefaults):
             ``(evaluation, iterations)`` of the best answer, or ``None`` when no start
             met ε; and the Ipopt iterations over all starts.
         """
-        return self._point(eps, starts, least_travel)
-
-    def _point(
-        self,
-        eps: float,
-        starts: list[np.ndarray],
-        least_travel: bool = False,
-        gaps: list[float | None] | None = None,
-    ) -> tuple[tuple[GainEvaluation, int] | None, int]:
-        """Best exact answer over the starts, with the outer ε correction
-        (:func:`workbench.pareto.corrections.corrected_point`)."""
-        return corrected_point(self, eps, starts, least_travel, gaps)
+        return corrected_point(self, eps, starts, least_travel)
 
     def reset(self) -> None:
-        """Forget the KS gap of earlier solves (a trace starts from here)."""
-        self.ks_gap, self.last_gap = 0.0, None
+        """Forget the KS gap and multipliers of earlier solves (a trace starts from here)."""
+        self.ks_gap, self.last_gap, self.duals = 0.0, None, {}
 
     def polish(self, start: GainEvaluation, eps: float, least_travel: bool = False):
         """Polish an answer on the exact model by a compass search in the scaled gains.
@@ -592,43 +599,7 @@ class ParetoProblem(TracerDefaults):
         theta : numpy.ndarray, optional
             Decision vector (:attr:`space` order); ``None``: the design's own seat.
         """
-        if self.p0 is not None and theta is not None:
-            key = tuple(self.space.design(theta).values())
-            if key not in self._delayed_at:
-                base = self.delayed_evaluator()
-                p = self.plant_vector(theta)
-                ml = base.margin_loop
-                self._delayed_at[key] = GainEvaluator(
-                    base.loop._bound[0].at_parameters(p),
-                    base.motion,
-                    self.transient,
-                    self.settings.rule,
-                    self.travel_kind,
-                    margin_loop=None if ml is None else ml._bound[0].at_parameters(p),
-                )
-            return self._delayed_at[key]
-        if self._delayed is None:
-            extra = self.settings.extra_delay
-            ex = self.exact_loop
-            loop = ex.with_timing(ex.timing.with_delay(ex.timing.delay + extra))
-            ml = self.margin_loop
-            margin = (
-                None
-                if ml is None
-                else ml.with_timing(ml.timing.with_delay(ml.timing.delay + extra))
-            )
-            if self.p0 is not None:
-                loop = loop.at_parameters(self.p0)
-                margin = None if margin is None else margin.at_parameters(self.p0)
-            self._delayed = GainEvaluator(
-                loop,
-                (self.qs, self.qs_dot, self.base_acc),
-                self.transient,
-                self.settings.rule,
-                self.travel_kind,
-                margin_loop=margin,
-            )
-        return self._delayed
+        return delayed_evaluator(self, theta)
 
     def _keeps_margin(self, xi: np.ndarray) -> bool:
         theta = self.gains(xi)
@@ -669,6 +640,7 @@ class ParetoProblem(TracerDefaults):
         starts: list[np.ndarray],
         least_travel: bool = False,
         gaps: list[float | None] | None = None,
+        polish: bool = True,
     ) -> tuple[GainEvaluation | None, int]:
         """The best exact answer over ``starts`` at ε, or ``None``; the iterations.
 
@@ -681,7 +653,11 @@ class ParetoProblem(TracerDefaults):
         least_travel : bool
             Solve anchor No. 1 (least travel) instead.
         gaps : list, optional
-            The KS gap (m) each start brings (see ``_point``).
+            The KS gap (m) each start brings (:func:`workbench.pareto.corrections.
+            corrected_point`, the outer ε correction).
+        polish : bool
+            Polish the best answer (:meth:`polish`); ``False``: the caller does, once
+            over the answers of several calls (the tracer's branch rule).
 
         Returns
         -------
@@ -689,7 +665,7 @@ class ParetoProblem(TracerDefaults):
             The exact evaluation of the best answer (``None`` when no start met ε) and
             the Ipopt iterations over all starts.
         """
-        res, iters = self._point(eps, starts, least_travel, gaps)
+        res, iters = corrected_point(self, eps, starts, least_travel, gaps, polish)
         return (None if res is None else res[0]), iters
 
     def start_of(self, answer: GainEvaluation) -> np.ndarray:
@@ -731,6 +707,31 @@ class ParetoProblem(TracerDefaults):
         """
         polished = self.polish(first, first.travel * (1 + TRAVEL_TOL / 2))
         return polished if polished.tfe < first.tfe else first
+
+    def check_repeat(
+        self, no: int, eps: float, answer: GainEvaluation, neighbours: dict[int, GainEvaluation]
+    ) -> tuple[GainEvaluation, dict[str, float] | None, int]:
+        """A point on a neighbour's parameters, checked by seeded exact samples near it and
+        solved again where one is better by more than 0.2 %
+        (:func:`workbench.pareto.repeat.resolve_repeat`, docs/science.md §6).
+
+        Parameters
+        ----------
+        no : int
+            Point number.
+        eps : float
+            Its travel bound ε, m.
+        answer : GainEvaluation
+            Its exact answer.
+        neighbours : dict
+            ``{point number: exact answer}`` of the neighbours it was warm-started from.
+
+        Returns
+        -------
+        answer, info, iterations
+            The answer kept, what was done (``None``: no new solve), Ipopt iterations.
+        """
+        return resolve_repeat(self, no, eps, answer, neighbours, self.settings.starts)
 
     def after_limit(self, last: GainEvaluation | None, n: int) -> None:
         """Warn where the KS soft maximum's over-estimate swamps No. N's travel.

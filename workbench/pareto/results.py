@@ -73,6 +73,18 @@ class FrontPoint:
     parameters
         Every decision variable at the point, ``{name: value}``: the gains as ``k1``,
         ``k2`` (N/m, N s/m) and the seat's varied parameters (``cs`` N/m, ``ds`` N s/m).
+    resolved_repeat
+        ``None``, or where the point repeated a neighbour's parameters while an exact
+        sample within its ε was better, and it was solved again
+        (:func:`workbench.pareto.repeat.resolve_repeat`): ``neighbour`` (its number),
+        ``distance`` (scaled ξ), ``tfe_before``, ``sample_tfe``, ``tfe_after``,
+        ``samples``, ``feasible``.
+    branch
+        Why more than the warm start from the previous point was solved (``"none"``:
+        nothing; ``"failed"``, ``"worse"``, ``"above_chord"``, with ``"+split"`` where
+        the two warm-started answers disagree and ``"+random"`` where random starts were
+        spent; :class:`workbench.pareto.tracer.
+        EpsilonTracer`); ``""`` for the anchors or a trace that solves both warm starts.
     """
 
     point: int
@@ -115,6 +127,8 @@ class FrontPoint:
     travel_p95_over_limit: bool | None = None
     parameters: dict[str, float] = field(default_factory=dict)
     demand_within_range: float = math.nan
+    resolved_repeat: dict[str, float] | None = None
+    branch: str = ""
 
     def to_json(self) -> dict[str, Any]:
         """Plain dict with NaN as ``None`` (:func:`workbench.jsonsafe.json_safe`)."""
@@ -167,6 +181,7 @@ class Front:
         for p in self.points:
             row = p.to_json()
             params = row.pop("parameters") or {}
+            row["resolved_repeat"] = row["resolved_repeat"] is not None
             rows.append(row | {n: v for n, v in params.items() if n not in row})
         return pd.DataFrame(rows)
 
@@ -212,7 +227,7 @@ class Front:
             for row in data["points"]:
                 kw = {k: v for k, v in row.items() if k in names}
                 for k, v in kw.items():
-                    if v is None and k != "parameters":
+                    if v is None and k not in ("parameters", "resolved_repeat"):
                         kw[k] = math.nan
                     elif isinstance(v, list):
                         kw[k] = tuple(v)

@@ -5,7 +5,11 @@ refined to the least objective at that travel; No. N, the least objective with t
 at the limit. ε is then spread evenly between their travels, each point warm-started from
 both neighbours, with fresh seeded random starts where the warm starts fail or end worse
 than the previous point (which, feasible at this ε too, is reported again if nothing beats
-it). The problem walked over is any :class:`TracedProblem`:
+it). Where the problem asks for it (``branch_starts``, the nominal front), each point is
+solved from the previous one first and the start from No. N and the random starts are
+spent only where the front may branch (:meth:`EpsilonTracer._where_it_branches`); a point
+that repeats a neighbour's parameters is checked by the problem
+(:meth:`TracedProblem.check_repeat`). The problem walked over is any :class:`TracedProblem`:
 :class:`workbench.pareto.ParetoProblem` (the nominal front) and
 :class:`workbench.robust.RobustProblem` (one front over occupant scenarios).
 """
@@ -15,7 +19,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -144,6 +148,29 @@ class TracedProblem(Protocol):
         """What the problem carries from one point to the next (JSON), to resume."""
         ...
 
+    def check_repeat(
+        self, no: int, eps: float, answer: Any, neighbours: dict[int, Any]
+    ) -> tuple[Any, dict[str, Any] | None, int]:
+        """A point that repeats a neighbour's parameters, checked (and maybe solved again).
+
+        Parameters
+        ----------
+        no : int
+            Point number.
+        eps : float
+            Its travel bound ε, m.
+        answer : object
+            Its answer.
+        neighbours : dict
+            ``{point number: answer}`` of the neighbours it was warm-started from.
+
+        Returns
+        -------
+        answer, info, iterations
+            The answer kept, what the check did (``None``: nothing) and its iterations.
+        """
+        ...
+
     def restore_state(self, state: dict[str, Any]) -> None:
         """Take back what :meth:`trace_state` gave (a resumed trace).
 
@@ -153,6 +180,21 @@ class TracedProblem(Protocol):
             What :meth:`trace_state` returned after the last finished point.
         """
         ...
+
+
+#: A warm-started answer above the chord between its neighbours by more than this
+#: fraction of TFE: the front may branch there (:meth:`EpsilonTracer._where_it_branches`).
+BRANCH_GAIN = 2e-3
+#: Two warm-started answers farther apart than this (max-norm, scaled ξ) disagree.
+BRANCH_DISTANCE = 1e-2
+
+
+def _chord(prev: Any, last: Any, travel: float, obj: Callable[[Any], float]) -> float:
+    """The objective on the chord from ``prev`` to ``last`` at ``travel`` (m)."""
+    span = last.travel - prev.travel
+    if not span > 0:
+        return math.inf
+    return obj(prev) + (obj(last) - obj(prev)) * (travel - prev.travel) / span
 
 
 @dataclass(frozen=True)
@@ -195,11 +237,17 @@ class TracerDefaults:
     carried
         Names of the attributes the problem carries from one point to the next (a
         resumed trace sets them back, :meth:`restore_state`).
+    branch_starts
+        Walk each point from the previous one and spend the start from No. N and the
+        random starts only where the front may branch
+        (:meth:`EpsilonTracer._where_it_branches`); ``False``: both warm starts at
+        every point, random starts where both fail.
     """
 
     last_gap: float | None = None
     inside: Any = None
     carried: tuple[str, ...] = ()
+    branch_starts: bool = False
 
     def corner_starts(self) -> list[np.ndarray]:
         """No corner starts.
@@ -260,6 +308,29 @@ class TracerDefaults:
         if self.inside is not None:
             self.inside.begin(no, eps)
 
+    def check_repeat(
+        self, no: int, eps: float, answer: Any, neighbours: dict[int, Any]
+    ) -> tuple[Any, dict[str, Any] | None, int]:
+        """No check of a point that repeats its neighbour: the answer as it is.
+
+        Parameters
+        ----------
+        no : int
+            Point number.
+        eps : float
+            Its travel bound ε, m.
+        answer : object
+            Its answer.
+        neighbours : dict
+            ``{point number: answer}`` of its neighbours.
+
+        Returns
+        -------
+        answer, info, iterations
+            ``answer``, ``None`` and 0.
+        """
+        return answer, None, 0
+
     def trace_state(self) -> dict[str, Any]:
         """The attributes :attr:`carried` names, as they are.
 
@@ -279,7 +350,8 @@ class TracerDefaults:
             What :meth:`trace_state` returned.
         """
         for name in self.carried:
-            setattr(self, name, state[name])
+            if name in state:  # a points file written before the name was carried
+                setattr(self, name, state[name])
 
 
 @dataclass
@@ -413,7 +485,7 @@ class EpsilonTracer:
         done: list[Finished] | None = None,
     ) -> list[Any]:
         """Points No. 2 … N − 1: ε spread between the anchors' travels (after ``done``)."""
-        pb, obj = self.problem, self.problem.objective_of
+        pb, n = self.problem, self.points
         points = []
         prev, gap_prev = first, gap_first
         done = done or []
@@ -427,31 +499,122 @@ class EpsilonTracer:
                 continue
             t0 = time.perf_counter()
             pb.begin_point(j, float(eps))
-            # Warm starts from both neighbours, each with the KS gap of its own point;
-            # fresh random starts if both fail or end worse than the previous point,
-            # which is feasible here too (its travel is below this ε). If they all do,
-            # that point is the best known answer at this ε and is reported again (a
-            # local optimum of the NLP does not replace a better known one).
-            starts = [pb.start_of(prev), pb.start_of(last)]
-            res, it = pb.solve_at(float(eps), starts, gaps=[gap_prev, gap_last])
-            gap = pb.last_gap
-            if res is None or (
-                obj(res) >= obj(prev) if self.retry_on_tie else obj(res) > obj(prev)
-            ):
-                again, it2 = pb.solve_at(float(eps), pb.random_starts(self.starts, rng))
-                it += it2
-                if again is not None and (res is None or obj(again) < obj(res)):
-                    res, gap = again, pb.last_gap
-                if res is None or obj(res) > obj(prev):
-                    res, gap = prev, gap_prev
-            points.append(self._done(self.record(j, float(eps), res, it, t0), res, gap, rng))
+            if pb.branch_starts:
+                res, gap, it, branch = self._where_it_branches(
+                    float(eps), prev, gap_prev, last, gap_last, rng
+                )
+            else:
+                (res, gap, it), branch = (
+                    self._both_warm(float(eps), prev, gap_prev, last, gap_last, rng),
+                    None,
+                )
+            # A point on its neighbour's parameters is checked on the exact model near it
+            # (workbench.pareto.repeat): solved again where a sample within ε beats it.
+            res, repeat, it3 = pb.check_repeat(j, float(eps), res, {j - 1: prev, n: last})
+            if repeat is not None:
+                it, gap = it + it3, pb.last_gap
+            point = self.record(j, float(eps), res, it, t0)
+            if repeat is not None:
+                point = replace(point, resolved_repeat=repeat)
+            if branch is not None:
+                point = replace(point, branch=branch)
+            points.append(self._done(point, res, gap, rng))
             prev, gap_prev = res, gap
         return points
+
+    def _both_warm(
+        self, eps: float, prev: Any, gap_prev: Any, last: Any, gap_last: Any, rng: Any
+    ) -> tuple[Any, float | None, int]:
+        """A point from both neighbours, random starts where both fail: answer, gap, its."""
+        pb, obj = self.problem, self.problem.objective_of
+        # Warm starts from both neighbours, each with the KS gap of its own point;
+        # fresh random starts if both fail or end worse than the previous point,
+        # which is feasible here too (its travel is below this ε). If they all do,
+        # that point is the best known answer at this ε and is reported again (a
+        # local optimum of the NLP does not replace a better known one).
+        starts = [pb.start_of(prev), pb.start_of(last)]
+        res, it = pb.solve_at(eps, starts, gaps=[gap_prev, gap_last])
+        gap = pb.last_gap
+        if res is None or (obj(res) >= obj(prev) if self.retry_on_tie else obj(res) > obj(prev)):
+            res, gap, it = self._random(eps, res, gap, it, prev, gap_prev, rng)
+        return res, gap, it
+
+    def _random(
+        self, eps: float, res: Any, gap: Any, it: int, prev: Any, gap_prev: Any, rng: Any
+    ) -> tuple[Any, float | None, int]:
+        """Fresh random starts beside ``res``; the best, or ``prev`` where all end worse."""
+        pb, obj = self.problem, self.problem.objective_of
+        again, it2 = pb.solve_at(eps, pb.random_starts(self.starts, rng))
+        it += it2
+        if again is not None and (res is None or obj(again) < obj(res)):
+            res, gap = again, pb.last_gap
+        if res is None or obj(res) > obj(prev):
+            res, gap = prev, gap_prev
+        return res, gap, it
+
+    def _where_it_branches(
+        self, eps: float, prev: Any, gap_prev: Any, last: Any, gap_last: Any, rng: Any
+    ) -> tuple[Any, float | None, int, str]:
+        """A point continued from the previous one; more starts only where it may branch.
+
+        The warm start from the previous point comes first. The front may branch there
+        when that answer fails, ends worse than the previous point, or lies above the
+        chord between the previous point and No. N by more than ``BRANCH_GAIN`` (on a
+        convex front every point lies below it): then the warm start from No. N is
+        solved too, and fresh random starts where the better of the two still fails or
+        ends worse, or where the two disagree (two branches) and the better still lies
+        above the chord (a concave stretch of the front alone, the semi-active seat's
+        fall into No. N, spends none). The answers are polished once, the best of
+        them (as where both warm starts are solved together); the problem's
+        ``solve_at`` takes ``polish`` and it has ``polish`` (:class:`workbench.pareto.
+        ParetoProblem`).
+
+        Returns
+        -------
+        answer, gap, iterations, branch
+            ``branch``: ``"none"`` (one warm start), ``"failed"``, ``"worse"``,
+            ``"above_chord"`` (why the start from No. N was solved), with ``"+split"``
+            where the two answers disagree (scaled ξ farther apart than
+            ``BRANCH_DISTANCE``) and ``"+random"`` where random starts were spent.
+        """
+        pb, obj = self.problem, self.problem.objective_of
+        res, it = pb.solve_at(eps, [pb.start_of(prev)], gaps=[gap_prev], polish=False)
+        gap = pb.last_gap
+
+        def suspect(a: Any) -> str:
+            if a is None:
+                return "failed"
+            if obj(a) >= obj(prev) if self.retry_on_tie else obj(a) > obj(prev):
+                return "worse"
+            if obj(a) > _chord(prev, last, a.travel, obj) * (1 + BRANCH_GAIN):
+                return "above_chord"
+            return ""
+
+        branch = suspect(res)
+        if not branch:
+            return pb.polish(res, eps), gap, it, "none"
+        other, it2 = pb.solve_at(eps, [pb.start_of(last)], gaps=[gap_last], polish=False)
+        it += it2
+        if res is not None and other is not None:
+            d = float(np.max(np.abs(pb.start_of(res) - pb.start_of(other))))
+            branch += "+split" if d > BRANCH_DISTANCE else ""
+        if other is not None and (res is None or obj(other) < obj(res)):
+            res, gap = other, pb.last_gap
+        if res is not None:
+            res = pb.polish(res, eps)
+        still = suspect(res)
+        if still in ("failed", "worse") or (still and branch.endswith("+split")):
+            res, gap, it = self._random(eps, res, gap, it, prev, gap_prev, rng)
+            branch += "+random"
+        return res, gap, it, branch
 
     def at_epsilons(self, epsilons: list[float]) -> list[Any]:
         """The NLP at each given ε, in the given order (``workbench pareto --epsilon``).
 
-        Each from the corners, seeded random starts and the previous point.
+        Each from the corners, seeded random starts and the previous point. Each point
+        is handed to :attr:`finished` as it is finished; with :attr:`resumed`, the run
+        walks on after those points (their generator's and problem's state, the last
+        answer).
 
         Parameters
         ----------
@@ -470,9 +633,16 @@ class EpsilonTracer:
         bad = [e for e in eps_list if not (math.isfinite(e) and e > 0)]
         if not eps_list or bad:
             raise InputError(f"--epsilon: {bad or 'none'}; expected travel limits > 0 in m")
+        done = list(self.resumed)
+        if len(done) > len(eps_list):
+            raise InputError(f"resume: {len(done)} finished points for {len(eps_list)} ε")
         corners = pb.corner_starts()
-        points, prev = [], None
-        for no, eps in enumerate(eps_list, 1):
+        points, prev = [d.point for d in done], None
+        if done:  # walk on as the run that finished them would have
+            rng.bit_generator.state = done[-1].rng
+            pb.restore_state(done[-1].state)
+            prev = next((d.answer for d in reversed(done) if d.answer is not None), None)
+        for no, eps in enumerate(eps_list[len(done) :], len(done) + 1):
             t0 = time.perf_counter()
             pb.begin_point(no, eps)
             starts = corners + pb.random_starts(self.starts, rng)
@@ -481,5 +651,5 @@ class EpsilonTracer:
             res, it = pb.solve_at(eps, starts)
             if res is not None:
                 prev = res
-            points.append(self.record(no, eps, res, it, t0))
+            points.append(self._done(self.record(no, eps, res, it, t0), res, pb.last_gap, rng))
         return points

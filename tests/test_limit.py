@@ -179,6 +179,11 @@ def test_json_front_has_exactly_the_keys(short_design, capsys):
         (["--system", "ideal", "--points", "1"], "--points 1"),
         (["--system", "semi-active", "--kind", "estimate", "--starts", "0"], "--starts 0"),
         (["--system", "semi-active", "--iterations", "0"], "--iterations 0"),
+        (["--system", "ideal", "--workers", "0"], "--workers 0"),
+        (["--system", "ideal", "--segment", "0"], "--segment 0.0 s"),
+        (["--system", "ideal", "--segment", "1", "--solver", "collocation"], "cvxpy only"),
+        (["--system", "semi-active", "--segment", "1", "--kind", "both"], "--kind both"),
+        (["--system", "ideal", "--overlap", "2"], "--overlap is for --segment"),
     ],
 )
 def test_bad_input_exits_2_naming_it(short_design, capsys, args, named):

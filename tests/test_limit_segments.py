@@ -11,7 +11,9 @@ from workbench.body import BodyModel
 from workbench.errors import InputError
 from workbench.excitation import integrate
 from workbench.limit import LinearLimit, RecordWindow, element_model
+from workbench.limit.discrete import filter_states
 from workbench.limit.parallel import solve_tasks
+from workbench.limit.result import FreeStart
 from workbench.limit.segments import SegmentedLimit, segment_parts
 from workbench.plant import build_plant
 from workbench.timing import LoopTiming
@@ -25,7 +27,8 @@ EPS = 0.5e-3  # m: a quarter of the open loop's 2.25 mm travel, the bound binds
 @pytest.fixture(scope="module")
 def one_dof():
     """The 1-DOF seat of tests/test_limit.py on 8 s of seeded white noise, with a builder
-    of its QP on any part of the window (the controller at half the plant rate)."""
+    of its QP on any part of the window: the controller at half the plant rate, its delay
+    2.4 plant samples (a split sample, and commands held from before a segment)."""
     rng = np.random.default_rng(3)
     motion = integrate(rng.normal(0.0, 1.0, int(8 * FS)), FS, highpass_hz=0.5, order=2)
     plant = build_plant(BodyModel((90.0,), ()), 15000.0, 1000.0)
@@ -34,7 +37,8 @@ def one_dof():
         motion.displacement, motion.velocity, motion.acceleration, FS, TRANSIENT, "Wd"
     )
     model = element_model(plant, el, el.parameter_vector())
-    timing = LoopTiming(FS / 2, 2.0 / FS)
+    timing = LoopTiming(FS, 2.4 / FS, FS / 2)
+    assert timing.divisor == 2 and timing.plant_delay[1] > 0
 
     def build(part, free_start):
         return LinearLimit(model, part, timing, (-F_MAX, F_MAX), None, "ideal", free_start)
@@ -45,7 +49,8 @@ def one_dof():
 def test_shares_add_up_to_one_on_every_evaluated_sample():
     n, first = 2000, 250
     total = np.zeros(n)
-    parts = segment_parts(first, n, 400, 60, 2)
+    parts, h = segment_parts(first, n, 400, 60, 2)
+    assert h == 60
     for lo, hi, shares, _ in parts:
         assert lo % 2 == 0  # every segment starts on the controller's grid
         total[lo:hi] += shares
@@ -72,7 +77,7 @@ def test_segments_bound_the_window_and_close_on_it(one_dof):
         tfes[overlap] = pt.tfe
     # A bound: never above the whole window's optimum (to the solver's tolerance) ...
     assert max(tfes.values()) <= whole * (1 + 1e-6)
-    # ... and within 2 % of it: measured 0.77 %, 0.59 % and 0.97 % below for overlaps of
+    # ... and within 2 % of it: measured 0.78 %, 0.61 % and 0.97 % below for overlaps of
     # 0, 0.4 and 1.5 s (not monotone: a wider ramp also counts more of the samples near
     # the free start). With 2 s segments the gap was 14 % without an overlap.
     gaps = {h: 1 - tfe / whole for h, tfe in tfes.items()}
@@ -108,3 +113,40 @@ def test_bad_lengths_are_named(one_dof):
         SegmentedLimit(window, build, 2.0, -1.0)
     with pytest.raises(InputError, match="cvxpy"):
         SegmentedLimit(window, build, 2.0, 1.0).solve(EPS, "collocation")
+    with pytest.raises(InputError, match="two controller periods"):
+        SegmentedLimit(window, build, 1.0 / FS, 1.0, 2)
+
+
+def test_the_whole_optimum_cut_to_each_segment_is_feasible_there_and_costs_no_less(one_dof):
+    """The bound's argument, term by term: the whole window's optimum, cut to a segment
+    (its state, filter state and the inputs held before the segment's first command as the
+    free start; its commands from the segment's first on the record's grid), is the same
+    trajectory there, holds ε on every sample, and its share-weighted cost is at least the
+    segment's optimum; the restricted costs add up to the whole optimum's."""
+    window, build, timing = one_dof
+    whole = build(window, False)
+    opt = whole.solve(EPS)
+    traj = whole.simulate(opt.commands)
+    xf = filter_states(whole.filter, traj.acc)
+    ue, ul = whole.inputs(opt.commands)
+    seg = SegmentedLimit(window, build, 2.5, 0.5, timing.divisor)
+    assert len(seg.parts) == 3
+    total = 0.0
+    for part, (lo, hi, shares, _) in zip(seg.parts, seg.bounds, strict=True):
+        c0 = lo // timing.divisor
+        assert lo % timing.divisor == 0
+        cmds = opt.commands[c0 : c0 + part.n_commands]
+        start = None
+        if part.free_start:
+            se, sl = part.pre_slots
+            assert se.size and sl.size  # the delay reaches back past the first command
+            start = FreeStart(traj.z[lo], xf[lo], np.concatenate([ue[lo + se], ul[lo + sl]]))
+        cut = part.simulate(cmds, start)
+        assert np.abs(cut.weighted - traj.weighted[lo:hi]).max() < 1e-9
+        assert np.abs(cut.deflection - traj.deflection[lo:hi]).max() < 1e-12
+        assert np.abs(cut.deflection[part.travel_from :]).max() <= EPS * (1 + 1e-6)
+        cost = float(np.sum(shares * cut.weighted**2))
+        best = part.solve(EPS)
+        assert (best.tfe * part.aw_base) ** 2 * part.window.counted <= cost * (1 + 1e-6)
+        total += cost
+    assert np.sqrt(total / window.counted) / window.aw_base == pytest.approx(opt.tfe, rel=1e-9)

@@ -347,11 +347,12 @@ def limit_comparison(
         both = trace_limit_front(study, settings.points, settings.solver, progress, kinds)
         for kind in kinds:
             res.fronts[kind] = replace(both, points=[p for p in both.points if p.kind == kind])
-        problems = [study, study.estimate()] if estimating else [study]
-        for problem in problems:
-            checks, res.controller = check_front(
-                design, problem, fronts[system], settings.solver, progress
-            )
+        # the estimate has its own route (multiple shooting of the element's model)
+        problems = [(study, settings.solver)]
+        if estimating:
+            problems.append((study.estimate(), "cvxpy"))
+        for problem, route in problems:
+            checks, res.controller = check_front(design, problem, fronts[system], route, progress)
             res.checks.extend(checks)
         out[system] = res
     return out

@@ -26,9 +26,12 @@ DEFAULT_WINDOW_S = 20.0
 #: With ``--kind estimate|both`` the default window is the warm-up plus this many s
 #: evaluated (the estimate's NLP is far larger than the QP; docs/science.md §12).
 ESTIMATE_EVALUATED_S = 2.0
-#: Windows of at least this many plant samples solve their QPs in worker processes by
-#: default (a spawned worker costs seconds of imports; a smaller QP takes less).
+#: QPs of at least this many plant samples are solved in worker processes by default (a
+#: spawned worker costs seconds of imports; a smaller QP takes less) ...
 PARALLEL_SAMPLES = 5000
+#: ... and of at most this many (a 30 000-sample QP peaks at about 1.4 GB a worker; a
+#: longer window without ``--segment`` is solved one QP at a time).
+PARALLEL_MAX_SAMPLES = 30000
 #: ``--kind``: the bound, the estimate (the element's own model) or both.
 KINDS = {"bound": ("bound",), "estimate": ("estimate",), "both": ("bound", "estimate")}
 
@@ -96,7 +99,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         type=int,
         default=None,
         help="worker processes for the bound's points and segments (default: the machine's "
-        f"cores for a window of {PARALLEL_SAMPLES} samples or more, else 1)",
+        f"cores for QPs of {PARALLEL_SAMPLES}-{PARALLEL_MAX_SAMPLES} plant samples, else 1)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--out", help="also write limit_<system>.csv/.json and a figure here")
@@ -138,6 +141,10 @@ def cmd_limit(args: argparse.Namespace) -> int:
         window = DEFAULT_WINDOW_S if window is None else window
     if args.segment is not None and args.solver != "cvxpy":
         raise InputError(f"--segment is solved by cvxpy only, not --solver {args.solver}")
+    if args.segment is not None and "estimate" in kinds:
+        raise InputError(f"--segment is for the bound; --kind {args.kind} solves the estimate")
+    if args.segment is None and args.overlap != DEFAULT_OVERLAP_S:
+        raise InputError("--overlap is for --segment (the segments' overlap)")
     study = StudyLimit(
         design,
         args.system,
@@ -147,10 +154,15 @@ def cmd_limit(args: argparse.Namespace) -> int:
         segment=args.segment,
         overlap=args.overlap,
     )
+    largest = (
+        study.window.n
+        if args.segment is None
+        else round((args.segment + 2 * args.overlap) * study.window.fs)
+    )
     if args.workers is not None:
         study.workers = args.workers
-    elif study.window.n >= PARALLEL_SAMPLES:  # a spawned worker pays its imports back
-        study.workers = default_workers()
+    elif PARALLEL_SAMPLES <= min(study.window.n, largest) <= PARALLEL_MAX_SAMPLES:
+        study.workers = default_workers()  # a spawned worker pays its imports back
     if "estimate" in kinds:
         study.estimate()  # refuses an element of affine dynamics before any solve
     lock = output_lock(Path(args.out)) if args.out else contextlib.nullcontext()

@@ -25,11 +25,15 @@ Done = Callable[[int, int, LimitPoint], None]
 
 
 def default_workers() -> int:
-    """Worker processes by default: ``WORKBENCH_WORKERS`` if set, else the machine's cores."""
+    """Worker processes by default: ``WORKBENCH_WORKERS`` if set, else the cores this
+    process may run on."""
     env = os.environ.get("WORKBENCH_WORKERS", "")
     if env.isdigit() and int(env) > 0:
         return int(env)
-    return os.cpu_count() or 1
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 def _solve(problem: Any, epsilon: float, solver: str) -> LimitPoint:
@@ -55,7 +59,7 @@ def solve_tasks(
     workers
         Worker processes (1: in this process; never more than the tasks).
     done
-        Called after each answer, in the order answers arrive.
+        Called after each answer, in the tasks' order.
     """
     if int(workers) < 1:
         raise InputError(f"--workers {workers}: expected at least 1")

@@ -59,9 +59,9 @@ def check_lengths(segment: float, overlap: float) -> None:
         raise InputError(f"--overlap {overlap!r} s: expected a length of at least 0 s")
 
 
-def segment_parts(first: int, n: int, segment: int, overlap: int, divisor: int) -> list:
+def segment_parts(first: int, n: int, segment: int, overlap: int, divisor: int) -> tuple[list, int]:
     """The segments as (lo, hi, shares, lead): samples [lo, hi), their shares in TFE and
-    the warm-up (the head's ``first``, else 0).
+    the warm-up (the head's ``first``, else 0); and the overlap h used, samples.
 
     The boundaries b_j are whole controller periods (``divisor`` plant samples), so that
     every segment's commands fall on the record's own grid; the overlap is cut to half the
@@ -80,7 +80,12 @@ def segment_parts(first: int, n: int, segment: int, overlap: int, divisor: int) 
     divisor
         Plant samples per controller period.
     """
-    count = max(1, math.ceil((n - first) / max(segment, 1)))
+    if segment < 2 * divisor:
+        raise InputError(
+            f"--segment of {segment} plant samples: expected at least two controller periods "
+            f"({2 * divisor} samples)"
+        )
+    count = max(1, math.ceil((n - first) / segment))
     inner = [first + round(j * (n - first) / count) for j in range(1, count)]
     edges = [first, *[e - e % divisor for e in inner], n]
     shortest = min(b - a for a, b in zip(edges[:-1], edges[1:], strict=True))
@@ -99,7 +104,7 @@ def segment_parts(first: int, n: int, segment: int, overlap: int, divisor: int) 
         if j == 0:
             shares[: first - lo] = 0.0
         out.append((lo, hi, shares, first if j == 0 else 0))
-    return out
+    return out, h
 
 
 class SegmentedLimit:
@@ -138,10 +143,11 @@ class SegmentedLimit:
         check_lengths(segment, overlap)
         fs = window.fs
         self.window, self.label, self.workers = window, label, int(workers)
-        self.bounds = segment_parts(
+        self.bounds, self.overlap_used = segment_parts(
             window.first, window.n, round(segment * fs), round(overlap * fs), int(divisor)
         )
         self.segment_s, self.overlap_s = float(segment), float(overlap)
+
         self.parts = [
             build(window.part(lo, hi, shares, lead), j > 0)
             for j, (lo, hi, shares, lead) in enumerate(self.bounds)
@@ -170,7 +176,7 @@ class SegmentedLimit:
             The segments' answers, in order.
         """
         seconds = float(sum(p.seconds for p in points))
-        for status in ("failed", "infeasible"):
+        for status in ("infeasible", "failed"):  # one infeasible segment: the record is
             bad = [j for j, p in enumerate(points) if p.status == status]
             if bad:
                 msg = f"segment {bad[0] + 1} of {len(points)}: {points[bad[0]].message}"
@@ -182,7 +188,10 @@ class SegmentedLimit:
             total += (pt.tfe * part.aw_base) ** 2 * part.window.counted
         tfe = math.sqrt(total / self.evaluated) / self.aw_base
         travel = max(p.travel for p in points)
-        msg = f"{len(points)} segments of {self.segment_s:g} s, overlap {self.overlap_s:g} s"
+        msg = (
+            f"{len(points)} segments of {self.segment_s:g} s, overlap "
+            f"{self.overlap_used / self.window.fs:g} s"
+        )
         return LimitPoint(
             epsilon, tfe, travel, "optimal", self.kind, "cvxpy-clarabel", seconds, None, msg
         )

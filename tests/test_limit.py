@@ -180,7 +180,7 @@ def test_json_front_has_exactly_the_keys(short_design, capsys):
         (["--system", "semi-active", "--kind", "estimate", "--starts", "0"], "--starts 0"),
         (["--system", "semi-active", "--iterations", "0"], "--iterations 0"),
         (["--system", "ideal", "--workers", "0"], "--workers 0"),
-        (["--system", "ideal", "--segment", "0"], "--segment 0.0 s"),
+        (["--system", "ideal", "--window", "4", "--segment", "0"], "--segment 0.0 s"),
         (["--system", "ideal", "--segment", "1", "--solver", "collocation"], "cvxpy only"),
         (["--system", "semi-active", "--segment", "1", "--kind", "both"], "--kind both"),
         (["--system", "ideal", "--overlap", "2"], "--overlap is for --segment"),

@@ -99,10 +99,29 @@ def test_estimate_force_resimulated_through_the_damper_model(seat, solved):
     assert scale > 1.0  # N: the damper acts
     assert np.abs(sim.force - ref).max() <= 1e-9 * scale
     # the NLP's own constraints vanish on that trajectory: the same model, the same
-    # discretisation (its last iterate misses them by Ipopt's constraint violation)
+    # discretisation (after 50 iterations its last iterate misses them by Ipopt's
+    # constraint violation: its force by 4e-4 of the peak, measured; 1000 iterations
+    # close it to 1e-9, the next test)
     assert est.residual(cmds) <= 1e-9
-    assert np.abs(est.solution.force - ref).max() <= 0.05 * scale
+    assert np.abs(est.solution.force - ref).max() <= 4e-3 * scale
     assert sim.travel <= EPS * (1 + 1e-9) and solved.travel == pytest.approx(sim.travel)
+
+
+def test_the_nlps_own_force_equals_its_resimulation_once_ipopt_has_run_on(seat):
+    """With 1000 L-BFGS iterations (one start) the NLP's own last iterate is a trajectory of
+    the damper's model: its force equals the independent NumPy re-simulation of its own
+    current sequence to 1e-9 (measured 5e-10; Ipopt still stops at its iteration limit,
+    the kink keeping its stationarity test from closing)."""
+    est0, bound, plant, el, p, d = seat
+    est = ElementEstimate(
+        plant, el, p, est0.window, d.timing, est0.substeps, est0.rest, est0.free_stroke,
+        "semi-active", starts=1, seed=0, iterations=1000, bound=bound,
+    )  # fmt: skip
+    pt = est.solve(EPS)
+    assert pt.status == "optimal"
+    own = est.solution
+    ref = _numpy_force(est, plant, el, p, own.commands, d.excitation.fs)
+    assert np.abs(own.force - ref).max() <= 1e-9 * float(np.abs(ref).max())
 
 
 def test_estimate_is_at_or_above_the_bound(seat, solved):

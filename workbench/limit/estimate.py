@@ -49,8 +49,14 @@ from workbench.weighting import discretize
 
 __all__ = ["ElementEstimate", "EstimateTrajectory", "EstimateSolution", "ESTIMATE_OPTIONS"]
 
-#: Ipopt's options for the estimate (a non-convex NLP: exact Hessian, adaptive barrier).
+#: Ipopt's options for the estimate (a non-convex NLP: exact gradients and Jacobians, a
+#: limited-memory Hessian, adaptive barrier). The exact Hessian of the damper's |ẋ − ẏ|
+#: is zero on either side of its kink and tells Ipopt nothing of it; with it, on the 0.6 s
+#: test window (2 starts, 100 iterations) the best TFE was 0.84006 and the NLP's own force
+#: missed its re-simulation by 2.4e-4; with L-BFGS 0.83977 and 2.1e-6 in less time (4.8 s
+#: against 6.5 s), and 5e-10 after 1000 iterations (tests/test_limit_estimate.py).
 ESTIMATE_OPTIONS = {
+    "ipopt.hessian_approximation": "limited-memory",
     "ipopt.tol": 1e-9,
     "ipopt.constr_viol_tol": 1e-11,
     "ipopt.acceptable_tol": 1e-6,

@@ -214,15 +214,10 @@ def test_a_dask_worker_killed_mid_sweep_loses_nothing(small, tmp_path, monkeypat
 
 
 def test_an_interrupted_sweep_reruns_only_the_unfinished_jobs(tmp_path):
-    # 24 jobs of about 1 s on 2 workers: the SIGINT, sent after the second, lands with
-    # some 10 s of work left even when a loaded machine is slow to read the child's log
-    # (with 8 jobs it once came after the last: the sweep had finished)
     text = SMALL.replace("gains = [[", "gains = [[-3000.0, 0.0], [-8000.0, -1000.0], [")
-    text = text.replace("[55.0, 90.0]", "[55.0, 65.0, 75.0, 90.0, 100.0, 110.0]")
     path = _sweep_file(tmp_path, "sigint", text)
     sweep = load_sweep(path)
-    n = len(sweep.jobs())
-    assert n == 24
+    assert len(sweep.jobs()) == 8
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [
@@ -240,25 +235,29 @@ def test_an_interrupted_sweep_reruns_only_the_unfinished_jobs(tmp_path):
         stdout=subprocess.PIPE,
         text=True,
         cwd=tmp_path,
+        # SIGINT at its default in the child: a test run started in the background (e.g.
+        # `nohup ... &`) ignores SIGINT, its children inherit that, and the sweep ran on
+        # to its end
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     lines = []
     for line in proc.stderr:
         lines.append(line)
-        if f"[2/{n} done" in line:
+        if "[2/8 done" in line:
             proc.send_signal(signal.SIGINT)
             break
     _, rest = proc.communicate(timeout=60)
     assert proc.returncode == 130, "".join(lines) + rest
     assert "interrupted" in rest
     finished = {p.name[:-5] for p in (out / "jobs").glob("*.json") if ".timing" not in p.name}
-    assert 2 <= len(finished) < n
+    assert 2 <= len(finished) < 8
     mtimes = {k: (out / "jobs" / f"{k}.json").stat().st_mtime_ns for k in finished}
     result = run_sweep(sweep, out=out, executor="local", workers=2)
     assert set(result.reused) == finished
-    assert len(result.computed) == n - len(finished)  # only the unfinished jobs
+    assert len(result.computed) == 8 - len(finished)  # only the unfinished jobs
     assert not set(result.computed) & finished
     assert {k: (out / "jobs" / f"{k}.json").stat().st_mtime_ns for k in finished} == mtimes
-    assert result.ok and len(result.table) == n
+    assert result.ok and len(result.table) == 8
     again = run_sweep(sweep, out=out, executor="serial")
     assert again.computed == () and again.table.equals(result.table)
 

@@ -13,9 +13,10 @@ from workbench.actuators.ideal import IdealActuator
 from workbench.body import BodyModel
 from workbench.cli import main
 from workbench.excitation import integrate
-from workbench.limit import LinearLimit, RecordWindow, element_model, least_travel
+from workbench.limit import LinearLimit, RecordWindow, StudyLimit, element_model, least_travel
 from workbench.metrics import tfe as metric_tfe
 from workbench.plant import build_plant
+from workbench.studies import load_design
 from workbench.timing import LoopTiming
 
 FS = 250.0  # Hz: the least rate Wd allows, short problems
@@ -189,3 +190,23 @@ def test_json_front_has_exactly_the_keys(short_design, capsys):
 def test_bad_input_exits_2_naming_it(short_design, capsys, args, named):
     assert main(["-q", "limit", short_design, *args]) == 2
     assert named in capsys.readouterr().err
+
+
+def test_segmented_front_from_the_command_line_bounds_the_single_qp(short_design, capsys):
+    """``limit --segment``: the whole 4 s window in 1.2 s segments, 2 workers; at each of
+    its ε the point is optimal, holds ε, and is at most the single window QP's TFE (the
+    segments' sum is a bound of it, docs/science.md §12). How close it comes is
+    tests/test_limit_segments.py's; here, at the least travel (the deflection pinned to
+    ~1e-12 m, where the free starts weigh most) it was 0.875 against 0.958."""
+    argv = ["-q", "limit", short_design, "--system", "ideal", "--window", "4", "--points"]
+    argv += ["3", "--segment", "1.2", "--overlap", "0.3", "--workers", "2", "--json"]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["window_s"] == pytest.approx(4.0) and len(doc["points"]) == 3
+    single = StudyLimit(load_design(short_design), "ideal", 4.0)
+    for p in doc["points"]:
+        assert p["status"] == "optimal" and p["kind"] == "bound"
+        assert p["travel"] <= p["epsilon"] * (1 + 1e-6) + 1e-12
+        whole = single.solve(p["epsilon"])
+        assert whole.status == "optimal"
+        assert p["tfe"] <= whole.tfe * (1 + 1e-6) + 1e-9
